@@ -6,9 +6,11 @@
 
 use std::path::{Path, PathBuf};
 
-use cutface::sim::cut::{self, CaseOptions};
-use cutface::sim::sweep::set_parameter;
-use cutface::sim::{self, RunOptions, Scenario, ScenarioFile};
+use cutface::experiment;
+use cutface::experiment::cut::{self, CaseOptions};
+use cutface::experiment::sweep::set_parameter;
+use cutface::experiment::{RunOptions, Scenario, ScenarioFile};
+use cutface::sim;
 
 use crate::util;
 
@@ -25,15 +27,18 @@ fn with_angle(sc: &Scenario, a: f64) -> Scenario {
 }
 
 /// Runs a cut of `sc` and returns the system at the end and the result.
-fn cut_run(sc: &Scenario, threads: usize) -> (sim::System, sim::CutResult, sim::CutFixture) {
-    let mut prep = sim::prepare(sc, &scenarios()).unwrap();
-    let sim::Test::Cut(fx) = prep.test else {
+fn cut_run(
+    sc: &Scenario,
+    threads: usize,
+) -> (sim::System, experiment::CutResult, experiment::CutFixture) {
+    let mut prep = experiment::prepare(sc, &scenarios()).unwrap();
+    let experiment::Test::Cut(fx) = prep.test else {
         panic!("a cut")
     };
     let mut o = RunOptions::from_scenario(sc);
     o.threads = threads;
-    let r = sim::run_cut(&mut prep, o).unwrap();
-    assert_eq!(r.status, sim::RunStatus::Completed);
+    let r = experiment::run_cut(&mut prep, o).unwrap();
+    assert_eq!(r.status, experiment::RunStatus::Completed);
     (prep.system, r, fx)
 }
 
@@ -281,7 +286,7 @@ fn tool_export_writes_stl_that_reads_back_and_an_stl_tool_cuts() {
     let d = tempfile::tempdir().unwrap();
     let o = util::run_in(d.path(), &["tool", "--export", "m.stl"]);
     assert!(o.status.success(), "{}", util::text(&o));
-    let tris = sim::read_stl(&d.path().join("m.stl")).unwrap();
+    let tris = experiment::cut::tool::read_stl(&d.path().join("m.stl")).unwrap();
     let r = tris
         .iter()
         .flat_map(|t| t.iter())
@@ -384,9 +389,9 @@ fn the_cut_scenarios_use_the_calibrated_shear_model() {
         );
         // The planned run is short enough for the benchmark: the tool sweeps the stalk in
         // milliseconds, not the whole max time.
-        let prep = sim::prepare(&sc, &scenarios()).unwrap();
+        let prep = experiment::prepare(&sc, &scenarios()).unwrap();
         assert_eq!(prep.system.particles.len(), 4471);
-        let sim::Test::Cut(fx) = prep.test else {
+        let experiment::Test::Cut(fx) = prep.test else {
             panic!()
         };
         assert!(
@@ -441,7 +446,9 @@ fn bad_cut_input_is_refused_with_a_clear_message() {
         &base.replace("tip_clearance_m = 2.5e-3", "tip_clearance_m = 5.5e-3"),
     )
     .unwrap();
-    let e = sim::prepare(&sc, &scenarios()).unwrap_err().to_string();
+    let e = experiment::prepare(&sc, &scenarios())
+        .unwrap_err()
+        .to_string();
     assert!(
         e.contains("tool.tip_clearance_m") && e.contains("between the clamps"),
         "{e}"
@@ -452,7 +459,9 @@ fn bad_cut_input_is_refused_with_a_clear_message() {
         "kind = \"stl\"\nfile = \"nope.stl\"",
     );
     let sc = Scenario::parse(Path::new("x.toml"), &stl).unwrap();
-    let e = sim::prepare(&sc, &scenarios()).unwrap_err().to_string();
+    let e = experiment::prepare(&sc, &scenarios())
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("nope.stl"), "{e}");
     // From the CLI: a sweep of an unknown parameter, a bad range.
     let d = tempfile::tempdir().unwrap();

@@ -4,9 +4,11 @@
 
 use std::path::{Path, PathBuf};
 
+use cutface::experiment;
+use cutface::experiment::ScenarioFile;
 use cutface::sim::{
-    self, BondParams, Material, MaterialTable, ParticleId, Particles, ScenarioFile, SimParams,
-    Stepper, System, Vec3,
+    self, BondParams, Material, MaterialTable, ParticleId, Particles, SimParams, Stepper, System,
+    Vec3,
 };
 
 use crate::util;
@@ -389,7 +391,7 @@ fn time_step_guard_rejects_an_unstable_step() {
     let f = dir.path().join("s.toml");
     std::fs::write(&f, "[simulation]\ndt_s = 1.0e-3\n[shear]\n").unwrap();
     let sf = ScenarioFile::load(&f).unwrap();
-    let e = sim::prepare(&sf.scenario, dir.path())
+    let e = experiment::prepare(&sf.scenario, dir.path())
         .unwrap_err()
         .to_string();
     assert!(e.contains("stability limit"), "{e}");
@@ -412,7 +414,7 @@ fn positions_bits(sys: &System) -> Vec<u64> {
 fn shear_run_is_bitwise_repeatable_and_independent_of_thread_count() {
     let (sf, base) = small_shear();
     let run = |threads: usize| {
-        let mut prep = sim::prepare(&sf.scenario, &base).unwrap();
+        let mut prep = experiment::prepare(&sf.scenario, &base).unwrap();
         let mut st = Stepper::new(threads).unwrap();
         st.steps(&mut prep.system, 6000).unwrap();
         (
@@ -523,8 +525,12 @@ fn calibrate_reaches_a_target_and_writes_the_toml() {
     // learn the peak. (The 216-sphere stalk's peak rises in steps with the strengths — one
     // bond more or less — so a target far up, e.g. 1.6×, can sit in a gap between steps.)
     let sf = ScenarioFile::load(&cfg).unwrap();
-    let mut prep = sim::prepare(&sf.scenario, &scenarios()).unwrap();
-    let r = sim::run(&mut prep, sim::RunOptions::from_scenario(&sf.scenario)).unwrap();
+    let mut prep = experiment::prepare(&sf.scenario, &scenarios()).unwrap();
+    let r = experiment::run(
+        &mut prep,
+        experiment::RunOptions::from_scenario(&sf.scenario),
+    )
+    .unwrap();
     let target = format!("{:.4}", 1.2 * r.peak_force_n);
     let o = run_ok(
         dir.path(),
@@ -686,7 +692,7 @@ fn energy_guard_catches_kinetic_energy_no_work_paid_for() {
         table(Material::default(), BondParams::default()),
         undamped(1e-7),
     );
-    let guard = sim::EnergyGuard::new(&sys);
+    let guard = experiment::EnergyGuard::new(&sys);
     let m = sys.particles.mass[0];
     // ½ m v² = 4 µJ.
     let v = (2.0 * 4e-6 / m).sqrt();

@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{bail, Context};
-use cutface::sim::{self, Adjust, CalibrationOptions, ScenarioFile};
+use cutface::experiment;
+
+use cutface::experiment::{Adjust, CalibrationOptions, ScenarioFile};
 use cutface::table::{fmt_f64, Table};
 
 /// Which strengths to adjust.
@@ -71,7 +73,7 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
         threads: a.threads.unwrap_or(sf.scenario.simulation.threads),
     };
     println!("run  scale      σc EL–EL (Pa)  τc EL–EL (Pa)  peak (N)   error");
-    let c = sim::calibrate(&sf.scenario, &sf.base_dir(), &opts, &mut |it| {
+    let c = experiment::calibrate(&sf.scenario, &sf.base_dir(), &opts, &mut |it| {
         println!(
             "{:>3}  {:<9.4}  {:<13.4e}  {:<13.4e}  {:<9.3}  {:+.2} %  ({:.0} s)",
             it.run,
@@ -84,7 +86,7 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
         );
     })?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let text = sim::rewrite_strengths(&sf.text, &c.scenario, &sf.path)?;
+    let text = experiment::rewrite_strengths(&sf.text, &c.scenario, &sf.path)?;
     cutface::table::write_atomic(&a.out.join("calibrated.toml"), text.as_bytes())?;
     let mut t = Table::new([
         "run",

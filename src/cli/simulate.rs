@@ -7,10 +7,12 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{bail, Context};
+use cutface::experiment;
+use cutface::experiment::cut::{self, CaseOptions};
+use cutface::experiment::sweep::{self as sw, SweepAxis, SweepOptions};
+use cutface::experiment::{RunOptions, RunStatus, ScenarioFile};
 use cutface::section::Params;
-use cutface::sim::cut::{self, CaseOptions};
-use cutface::sim::sweep::{self as sw, SweepAxis, SweepOptions};
-use cutface::sim::{self, names, RunOptions, RunStatus, ScenarioFile};
+use cutface::sim::names;
 
 /// Arguments of `cutface simulate`.
 #[derive(clap::Args, Debug)]
@@ -80,7 +82,7 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
         return cut_once(&sf, &a.out, threads, section);
     }
     if a.speed_check {
-        let c = sim::speed_check(&sf.scenario, &sf.base_dir(), threads)?;
+        let c = experiment::speed_check(&sf.scenario, &sf.base_dir(), threads)?;
         println!(
             "blade {:.4} m/s: peak {:.3} N; {:.4} m/s: peak {:.3} N; change {:.2} % ({})",
             c.speed_m_s,
@@ -103,7 +105,7 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
             ExitCode::from(1)
         });
     }
-    let mut prep = sim::prepare(&sf.scenario, &sf.base_dir())?;
+    let mut prep = experiment::prepare(&sf.scenario, &sf.base_dir())?;
     let bar = std::io::stderr().is_terminal().then(|| {
         let b = indicatif::ProgressBar::new(1_000_000);
         b.set_style(
@@ -134,11 +136,11 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
         prep.limits.limit_s(),
         threads
     );
-    let r = sim::run(&mut prep, opts)?;
+    let r = experiment::run(&mut prep, opts)?;
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    sim::write_results(&a.out, &sf.scenario, &prep, &r)?;
+    experiment::write_results(&a.out, &sf.scenario, &prep, &r)?;
     println!(
         "peak force {:.3} N at travel {:.4} mm (t = {:.3} ms); bonds broken {} of {} ({} tensile, {} shear)",
         r.peak_force_n,

@@ -5,9 +5,13 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{bail, Context};
-use cutface::sim::sweep::{resolve_key, set_parameter};
-use cutface::sim::tool::{mesh_triangles, write_stl, DiscTool, ModularTool, ToolConfig};
-use cutface::sim::{self, Scenario, ScenarioFile};
+use cutface::experiment;
+use cutface::experiment::cut::tool::{
+    mesh_triangles, write_stl, DiscTool, ModularTool, ToolConfig,
+};
+use cutface::experiment::sweep::{resolve_key, set_parameter};
+
+use cutface::experiment::{Scenario, ScenarioFile};
 
 /// Arguments of `cutface tool`.
 #[derive(clap::Args, Debug)]
@@ -99,8 +103,8 @@ pub fn run(a: ToolArgs) -> anyhow::Result<ExitCode> {
     let tool = sc.tool.clone().expect("checked above");
     let built = tool.build(&base)?;
     let tris = if start {
-        let prep = sim::prepare(&sc, &base)?;
-        let sim::Test::Cut(fx) = prep.test else {
+        let prep = experiment::prepare(&sc, &base)?;
+        let experiment::Test::Cut(fx) = prep.test else {
             bail!("not a cutting scenario");
         };
         let pose = prep.system.walls[fx.tool.idx()].motion.pose(0.0);

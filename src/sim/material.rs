@@ -277,7 +277,8 @@ pub fn beta_from_restitution(e: f64) -> f64 {
     l / (l * l + std::f64::consts::PI.powi(2)).sqrt()
 }
 
-pub(crate) fn positive(key: &str, v: f64) -> Result<()> {
+/// `Ok` when `v` is finite and > 0, else an error naming `key`.
+pub fn positive(key: &str, v: f64) -> Result<()> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
@@ -288,7 +289,8 @@ pub(crate) fn positive(key: &str, v: f64) -> Result<()> {
     }
 }
 
-pub(crate) fn non_negative(key: &str, v: f64) -> Result<()> {
+/// `Ok` when `v` is finite and ≥ 0, else an error naming `key`.
+pub fn non_negative(key: &str, v: f64) -> Result<()> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {

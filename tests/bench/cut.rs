@@ -16,8 +16,8 @@ mod common;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use cutface::sim::sweep::{self, SweepAxis, SweepOptions};
-use cutface::sim::ScenarioFile;
+use cutface::experiment::sweep::{self, SweepAxis, SweepOptions};
+use cutface::experiment::ScenarioFile;
 
 fn cpu_pressure() -> String {
     std::fs::read_to_string("/proc/pressure/cpu")

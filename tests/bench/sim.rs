@@ -7,7 +7,7 @@
 //!
 //! The peer, Yade 2023 with CohFrict bonds (tests/bench/sim_yade.py), runs in the same bench
 //! on the very same particle set and shear box: the bench writes the particles after
-//! `sim::prepare` and the plates' triangles to a temp dir, Yade bonds neighbours at its first
+//! `experiment::prepare` and the plates' triangles to a temp dir, Yade bonds neighbours at its first
 //! step, warms up once (1 thread, a shorter blade travel) and saves its state; each timed
 //! repeat is one `yade -jN` process that loads that state. Rounds alternate cutface 1t, 2t,
 //! Yade 1t, 2t. Without a `yade` on PATH the peer is skipped.
@@ -26,7 +26,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use cutface::sim::{self, ScenarioFile, Stepper, System};
+use cutface::experiment;
+use cutface::experiment::ScenarioFile;
+use cutface::sim::{Stepper, System};
 
 /// The particles (x y z radius fixed, m) and the walls' triangles at t = 0 (wall index,
 /// velocity m/s, three vertices m), as sim_yade.py reads them.
@@ -123,7 +125,7 @@ fn main() {
     }
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenarios/shear.toml");
     let sf = ScenarioFile::load(&path).expect("shear.toml");
-    let mut prep = sim::prepare(&sf.scenario, &sf.base_dir()).expect("prepare");
+    let mut prep = experiment::prepare(&sf.scenario, &sf.base_dir()).expect("prepare");
     let warm_mm = common::env_or::<f64>("BENCH_WARMUP_MM", 1.2);
     let steps = common::env_or::<f64>("BENCH_STEPS", 3000.0) as u64;
     let repeats = common::env_or::<f64>("BENCH_REPEATS", 5.0) as usize;

@@ -9,9 +9,9 @@
 //! counts as swept once it has been under the footprint. The same test serves the parametric
 //! tools and any STL tool.
 
-use super::mesh::TriMesh;
-use super::vec3::Vec3;
-use super::wall::RigidMotion;
+use crate::sim::RigidMotion;
+use crate::sim::TriMesh;
+use crate::sim::Vec3;
 
 /// Tool motion: ω about the tool's z axis (parallel to the world Z), v along +X.
 #[derive(Debug, Clone, Copy, PartialEq)]

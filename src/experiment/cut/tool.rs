@@ -22,9 +22,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::mesh::TriMesh;
-use super::vec3::Vec3;
 use crate::error::{Error, Result};
+use crate::sim::TriMesh;
+use crate::sim::Vec3;
 
 /// `[tool]`: which tool, with its parameters (`kind = "modular" | "conventional" | "stl"`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -968,7 +968,7 @@ mod tests {
     #[test]
     fn documented_defaults_match_default() {
         let src = include_str!("tool.rs");
-        use super::super::scenario::doc_tests::check;
+        use crate::experiment::scenario::doc_tests::check;
         check(src, "ModularTool", &ModularTool::default(), 14);
         check(src, "DiscTool", &DiscTool::default(), 6);
     }

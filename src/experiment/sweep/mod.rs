@@ -4,7 +4,9 @@
 //! join one sweep, each swept over the parameters it has. Runs go in parallel, each into its
 //! own folder; a finished run (its `result.json` matches the run's configuration) is skipped
 //! when the sweep is run again. One results table (conditions + forces + fracture + face
-//! scores), one scores table of every rendered face, and the figures of [`super::cut_plots`].
+//! scores), one scores table of every rendered face, and the figures of [`figures`].
+
+mod figures;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -552,7 +554,7 @@ pub fn run_sweep(
     results.write_csv(&opts.out.join("results.csv"))?;
     results.write_json(&opts.out.join("results.json"))?;
     scores.write_csv(&opts.out.join("scores.csv"))?;
-    let figures = super::cut_plots::sweep_figures(&opts.out, cases, axes, &results)?;
+    let figures = figures::sweep_figures(&opts.out, cases, axes, &results)?;
     Ok(SweepReport {
         results,
         scores,

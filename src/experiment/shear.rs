@@ -6,13 +6,13 @@
 //! can also be clamped (`[clamps]`). The measured force is the blade's resistance along its
 //! motion; X plays the part of the bench's vertical.
 
-use super::ids::WallId;
-use super::mesh::TriMesh;
 use super::scenario::ShearConfig;
-use super::stalk::StalkSpec;
-use super::system::System;
-use super::vec3::Vec3;
-use super::wall::{RigidMotion, Wall};
+use crate::sim::StalkSpec;
+use crate::sim::System;
+use crate::sim::TriMesh;
+use crate::sim::Vec3;
+use crate::sim::WallId;
+use crate::sim::{RigidMotion, Wall};
 
 /// Material index of the tools in the scenario's material table.
 pub const TOOL_MATERIAL: u8 = 3;

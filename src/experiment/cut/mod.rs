@@ -13,29 +13,33 @@
 //! handed to [`crate::render`] and scored by the same `section::score` call and `Params` as
 //! photos (scores rows with `source = dem`).
 
+pub mod fracture;
+pub mod kinematics;
+pub mod tool;
+
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use super::fracture::{self, Fracture, Zones};
-use super::ids::WallId;
-use super::kinematics::{
+use self::fracture::{Fracture, Zones};
+use self::kinematics::{
     phase_for_gap, rpm_to_rad_s, sweep_times, Footprint, Kinematics, SweepTimes,
 };
-use super::output::{broken_bonds_table, names, SnapshotWriter};
-use super::run::{prepare, EnergyGuard, Prepared, RunOptions, RunStatus, Test};
+use self::tool::{mesh_triangles, write_stl, ToolConfig};
+use super::driver::{prepare, EnergyGuard, Prepared, RunOptions, RunStatus, Test};
 use super::scenario::{Scenario, ScenarioFile};
 use super::shear::TOOL_MATERIAL;
-use super::step::{StageTimers, Stepper};
-use super::system::System;
-use super::tool::{mesh_triangles, write_stl, ToolConfig};
-use super::vec3::Vec3;
-use super::wall::Wall;
 use crate::error::{Error, Result};
 use crate::render::{self, Axis, End};
 use crate::scores::{scores_table, CalibrationSource, ScoreRow, Source, Summary};
 use crate::section;
+use crate::sim::System;
+use crate::sim::Vec3;
+use crate::sim::Wall;
+use crate::sim::WallId;
+use crate::sim::{broken_bonds_table, names, SnapshotWriter};
+use crate::sim::{StageTimers, Stepper};
 use crate::table::{fmt_f64, write_atomic, Table};
 
 /// `[cut]`: kinematics, start, end of the cutting test, and how the face is scored.
@@ -370,7 +374,7 @@ pub fn add_cut_fixture(sys: &mut System, sc: &Scenario, base: &Path) -> Result<C
                 )
             })?;
     }
-    if super::kinematics::overlaps(&fp, &kin, centre, stalk.radius_m, 0.0) {
+    if kinematics::overlaps(&fp, &kin, centre, stalk.radius_m, 0.0) {
         return Err(Error::param(
             "cut.phase_deg",
             "the tool starts inside the stalk; change the phase or the start position",
@@ -705,7 +709,7 @@ pub fn run_cut(prep: &mut Prepared, opts: RunOptions<'_>) -> Result<CutResult> {
     let tensile = sys
         .broken
         .iter()
-        .filter(|b| b.mode == super::bond::BreakMode::Tensile)
+        .filter(|b| b.mode == crate::sim::BreakMode::Tensile)
         .count();
     let steps = stepper.timers.steps;
     Ok(CutResult {
@@ -1321,7 +1325,7 @@ pub fn demo_cut(out_dir: &Path) -> Result<String> {
 }
 
 /// The small cutting scenario (same text as `fixtures/scenarios/cut_small.toml`).
-pub const DEMO_SCENARIO: &str = include_str!("../../fixtures/scenarios/cut_small.toml");
+pub const DEMO_SCENARIO: &str = include_str!("../../../fixtures/scenarios/cut_small.toml");
 
 /// Loads a cutting scenario file (a [`ScenarioFile`] whose scenario has a `[tool]`).
 pub fn load(path: &Path) -> Result<ScenarioFile> {
@@ -1342,8 +1346,8 @@ mod tests {
 
     #[test]
     fn documented_defaults_match_default() {
-        let src = include_str!("cut.rs");
-        use super::super::scenario::doc_tests::check;
+        let src = include_str!("mod.rs");
+        use crate::experiment::scenario::doc_tests::check;
         check(src, "CutConfig", &CutConfig::default(), 6);
         check(src, "FaceConfig", &FaceConfig::default(), 2);
         FaceConfig::default()
@@ -1355,7 +1359,7 @@ mod tests {
     /// clamped (it made a separated stalk look joined and its face unscored).
     #[test]
     fn lost_particles_are_not_clamp_particles() {
-        use crate::sim::{ids::ParticleId, Particles};
+        use crate::sim::{ParticleId, Particles};
         let mut p = Particles::default();
         for k in 0..4u64 {
             p.push(

@@ -9,7 +9,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::run::{prepare, run, RunOptions};
+use super::driver::{prepare, run, RunOptions};
 use super::scenario::Scenario;
 use crate::error::{Error, Result};
 

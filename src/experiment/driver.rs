@@ -7,17 +7,17 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::bond::BreakMode;
-use super::ids::WallId;
-use super::output::{broken_bonds_table, names, SnapshotWriter};
 use super::scenario::{build_system, Scenario};
 use super::shear::{add_shear_fixture, ShearFixture};
-use super::step::{StageTimers, Stepper};
-use super::system::System;
-use super::timestep::TimeStepLimits;
-use super::vec3::Vec3;
-use super::wall::Reaction;
 use crate::error::{Error, Result};
+use crate::sim::BreakMode;
+use crate::sim::Reaction;
+use crate::sim::System;
+use crate::sim::TimeStepLimits;
+use crate::sim::Vec3;
+use crate::sim::WallId;
+use crate::sim::{broken_bonds_table, names, SnapshotWriter};
+use crate::sim::{StageTimers, Stepper};
 use crate::table::{fmt_f64, Table};
 
 /// What the run measures and when it ends.

@@ -9,18 +9,18 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::bond::BreakCriterion;
-use super::contact::ContactLaw;
-use super::geometry::{read_lammps_data, read_table, FileGeometry};
-use super::material::{non_negative, positive, BondParams, Material, MaterialTable};
-use super::mesh::TriMesh;
-use super::particles::{Layer, Particles};
-use super::stalk::StalkSpec;
-use super::system::{BondFormation, SimParams, System};
-use super::timestep::{check_time_step, time_step_limits, TimeStepLimits};
-use super::vec3::Vec3;
-use super::wall::{RigidMotion, Wall};
 use crate::error::{Error, Result};
+use crate::sim::BreakCriterion;
+use crate::sim::ContactLaw;
+use crate::sim::StalkSpec;
+use crate::sim::TriMesh;
+use crate::sim::Vec3;
+use crate::sim::{check_time_step, time_step_limits, TimeStepLimits};
+use crate::sim::{non_negative, positive, BondParams, Material, MaterialTable};
+use crate::sim::{read_lammps_data, read_table, FileGeometry};
+use crate::sim::{BondFormation, SimParams, System};
+use crate::sim::{Layer, Particles};
+use crate::sim::{RigidMotion, Wall};
 
 /// Which contact law (`[simulation] contact_law`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -169,7 +169,7 @@ impl Default for BondsConfig {
 }
 
 impl BondsConfig {
-    /// The three classes in [`BondClass`](super::BondClass) order.
+    /// The three classes in [`BondClass`](crate::sim::BondClass) order.
     pub fn params(&self) -> [BondParams; 3] {
         [self.el_el, self.el_ip, self.ip_ip]
     }
@@ -322,7 +322,7 @@ pub struct Scenario {
     /// `end_time_s`.
     pub shear: Option<ShearConfig>,
     /// `[tool]`: the cutting tool; with it the scenario is the cutting test.
-    pub tool: Option<super::tool::ToolConfig>,
+    pub tool: Option<super::cut::tool::ToolConfig>,
     /// `[cut]`: the cutting test's kinematics, end and face scoring (defaults when absent).
     pub cut: Option<super::cut::CutConfig>,
     /// `[[walls]]`: extra walls.
@@ -614,8 +614,8 @@ pub fn build_system(sc: &Scenario, base: &Path) -> Result<Built> {
             for [a, b] in bonds {
                 let (ia, ib) = (index[&a], index[&b]);
                 sys.add_bond(
-                    super::ParticleId(ia.min(ib)),
-                    super::ParticleId(ia.max(ib)),
+                    crate::sim::ParticleId(ia.min(ib)),
+                    crate::sim::ParticleId(ia.max(ib)),
                     formation.radius_multiplier,
                 );
             }
@@ -723,10 +723,10 @@ pub(crate) mod doc_tests {
 
     #[test]
     fn documented_defaults_match_default() {
-        let material = include_str!("material.rs");
+        let material = include_str!("../sim/material.rs");
         check(material, "Material", &Material::default(), 6);
         check(material, "BondParams", &BondParams::default(), 4);
-        let system = include_str!("system.rs");
+        let system = include_str!("../sim/system.rs");
         check(system, "BondFormation", &BondFormation::default(), 3);
         let scenario = include_str!("scenario.rs");
         check(

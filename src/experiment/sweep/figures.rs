@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::sweep::{Case, SweepAxis};
+use super::{Case, SweepAxis};
 use crate::error::Result;
 use crate::plot::{draw_err, save, Figure, FONT};
 use crate::table::Table;

@@ -18,8 +18,8 @@
 
 use serde::Serialize;
 
-use super::bond::BreakMode;
-use super::system::System;
+use crate::sim::BreakMode;
+use crate::sim::System;
 
 /// The fracture classes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

@@ -1,0 +1,31 @@
+//! What runs on the DEM engine ([`crate::sim`]): scenario files and the system they build
+//! ([`build_system`]), one driver ([`driver`]: the [`Protocol`] trait and the one time loop with
+//! its sampling/snapshot schedule, energy guard and non-finite stop), the test protocols (the
+//! double-shear box [`shear`], the cutting test [`cut`] with its tools, kinematics and fracture
+//! modes, and a free run), parameter sweeps as plans plus a runner ([`sweep`]) and calibration
+//! ([`calibrate`]).
+//!
+//! Above the renderer and the scorer in the crate's dependency graph: a cut's face is rendered by
+//! [`crate::render`] and scored by [`crate::section`], the same code as photos.
+
+pub mod calibrate;
+pub mod cut;
+pub mod driver;
+pub(crate) mod scenario;
+pub mod shear;
+pub mod sweep;
+
+pub use calibrate::{
+    calibrate, rewrite_strengths, scaled, Adjust, Calibration, CalibrationOptions, Iteration,
+};
+pub use cut::{run_cut, CutConfig, CutFixture, CutResult, FaceConfig};
+pub use driver::{
+    force_table, prepare, run, speed_check, write_results, EnergyGuard, ForceSample, Prepared,
+    RunOptions, RunResult, RunStatus, SpeedCheck, Test,
+};
+pub use scenario::{
+    build_system, BondsConfig, Built, ClampConfig, ClampEnds, ContactLawKind, GeometryConfig,
+    GeometryFormat, MaterialsConfig, OutputConfig, Scenario, ScenarioFile, ShearConfig,
+    SimulationConfig, WallConfig, WallShape,
+};
+pub use shear::{add_shear_fixture, ShearFixture, TOOL_MATERIAL};
