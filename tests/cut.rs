@@ -38,7 +38,7 @@ fn cut_run(
     let mut o = RunOptions::from_scenario(sc);
     o.threads = threads;
     let r = experiment::run_cut(&mut prep, o).unwrap();
-    assert_eq!(r.status, experiment::RunStatus::Completed);
+    assert_eq!(r.run.status, experiment::RunStatus::Completed);
     (prep.system, r, fx)
 }
 
@@ -88,7 +88,7 @@ fn a_complete_cut_separates_the_stalk_at_the_blade() {
     assert_eq!(r.fracture.mode.name(), "blade_shear", "{:?}", r.fracture);
     assert!(r.fracture.separating_blade_frac >= 0.6, "{:?}", r.fracture);
     assert!(r.separated_at_s.is_some());
-    assert!(r.bonds_broken > 0 && r.energy_j > 0.0);
+    assert!(r.run.bonds_broken > 0 && r.energy_j > 0.0);
 }
 
 #[test]
@@ -118,7 +118,7 @@ fn the_force_curve_rises_peaks_and_drops() {
         early.resultant_n
     );
     // Peak inside the run, then a drop to a residual below half the peak.
-    assert!(r.peaks.time_to_peak_s > 0.0 && r.peaks.time_of_peak_s < r.simulated_s);
+    assert!(r.peaks.time_to_peak_s > 0.0 && r.peaks.time_of_peak_s < r.run.simulated_s);
     let tail: Vec<f64> = s.iter().rev().take(10).map(|x| x.resultant_n).collect();
     let residual = tail.iter().sum::<f64>() / tail.len() as f64;
     assert!(residual < 0.5 * pk, "residual {residual} vs peak {pk}");

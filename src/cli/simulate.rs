@@ -146,16 +146,16 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
         r.peak_force_n,
         1e3 * r.travel_at_peak_m,
         1e3 * r.time_at_peak_s,
-        r.bonds_broken,
-        r.bonds_initial,
-        r.bonds_broken_tensile,
+        r.run.bonds_broken,
+        r.run.bonds_initial,
+        r.run.bonds_broken_tensile,
         r.bonds_broken_shear
     );
     println!(
         "{} steps in {:.2} s: {:.3e} particle-steps/s; outputs in {} ({}, {}, {}, {}, {})",
-        r.steps,
-        r.wall_s,
-        r.particle_steps_per_s,
+        r.run.steps,
+        r.run.wall_s,
+        r.run.particle_steps_per_s,
         a.out.display(),
         names::FORCE_CSV,
         names::SUMMARY_JSON,
@@ -163,7 +163,7 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
         names::PARTICLES_DUMP,
         names::BONDS_DUMP
     );
-    match r.status {
+    match r.run.status {
         RunStatus::Completed => Ok(ExitCode::SUCCESS),
         RunStatus::NonFinite(m) | RunStatus::Unstable(m) => {
             eprintln!("cutface: {m}");
@@ -232,9 +232,9 @@ fn cut_once(
     println!(
         "{} tool, {} particles, {} bonds, dt = {:.3e} s: peak radial {:.3} N, tangential {:.3} N, resultant {:.3} N at {:.3} ms after contact; energy {:.4} J",
         o.fixture.kind,
-        r.particles,
-        r.bonds_initial,
-        r.dt_s,
+        r.run.particles,
+        r.run.bonds_initial,
+        r.run.dt_s,
         r.peaks.radial_n,
         r.peaks.tangential_n,
         r.peaks.resultant_n,
@@ -247,8 +247,8 @@ fn cut_once(
         r.fracture.separating_bonds,
         100.0 * r.fracture.separating_blade_frac,
         100.0 * r.fracture.separating_clamp_frac,
-        r.bonds_broken,
-        r.bonds_initial,
+        r.run.bonds_broken,
+        r.run.bonds_initial,
         r.fracture.floating_particles,
         cell(&o.row, "loose_particles"),
         short(cell(&o.row, "ra_c_um")),
@@ -256,9 +256,9 @@ fn cut_once(
     );
     println!(
         "{} steps in {:.2} s: {:.3e} particle-steps/s; outputs in {} ({}, {}, {}, scores.csv, faces/, {}, {})",
-        r.steps,
-        r.wall_s,
-        r.particle_steps_per_s,
+        r.run.steps,
+        r.run.wall_s,
+        r.run.particle_steps_per_s,
         out.display(),
         names::FORCE_CSV,
         names::SUMMARY_JSON,
@@ -270,7 +270,7 @@ fn cut_once(
     for s in o.scores.iter().filter_map(|s| s.outcome.as_ref().err()) {
         eprintln!("cutface: face not scored: {s}");
     }
-    match &r.status {
+    match &r.run.status {
         RunStatus::Completed if failed_faces == 0 => Ok(ExitCode::SUCCESS),
         RunStatus::Completed => Ok(ExitCode::from(1)),
         RunStatus::NonFinite(m) | RunStatus::Unstable(m) => {

@@ -9,8 +9,10 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::driver::{prepare, run, RunOptions};
+use super::driver::RunOptions;
 use super::scenario::Scenario;
+use super::setup::prepare;
+use super::shear::run;
 use crate::error::{Error, Result};
 
 /// Which strengths the factor scales.
@@ -122,7 +124,7 @@ pub fn calibrate(
         let mut opts = RunOptions::from_scenario(&trial);
         opts.threads = o.threads;
         let r = run(&mut prep, opts)?;
-        if let Some(m) = r.status.failure() {
+        if let Some(m) = r.run.status.failure() {
             return Err(Error::Sim(format!(
                 "run {} (scale {s:.4}): {m}",
                 iterations.len() + 1
@@ -138,7 +140,7 @@ pub fn calibrate(
             shear_strength_pa: trial.bonds.params().map(|p| p.shear_strength_pa),
             peak_n: r.peak_force_n,
             error: (r.peak_force_n - o.target_n) / o.target_n,
-            wall_s: r.wall_s,
+            wall_s: r.run.wall_s,
         };
         on_run(&it);
         iterations.push(it);

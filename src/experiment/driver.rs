@@ -1,107 +1,53 @@
-//! Running a scenario: build it, step it to its end (the shear test ends by itself once the
-//! force has dropped past the peak), record the mean tool force per sample interval, write
-//! snapshots, and summarise (peak force, travel at peak, bonds broken, timings).
+//! The one time loop every experiment runs on: a [`Protocol`] (the shear test, the cut, a free
+//! run, …) says what to sample and when to stop; [`drive`] steps the engine to each sample or
+//! snapshot in one go, writes the snapshots, guards against numerical instability
+//! ([`EnergyGuard`]) and non-finite state, and hands the protocol the shared run statistics
+//! ([`RunStats`]) to build its result from.
+//!
+//! A new test is one file implementing [`Protocol`], never a new loop (the rapier lesson: one
+//! `PhysicsPipeline::step`, what is simulated is data and hooks).
 
 use std::path::Path;
 use std::time::Instant;
 
 use serde::Serialize;
 
-use super::scenario::{build_system, Scenario};
-use super::shear::{add_shear_fixture, ShearFixture};
-use crate::error::{Error, Result};
-use crate::sim::BreakMode;
-use crate::sim::Reaction;
-use crate::sim::System;
-use crate::sim::TimeStepLimits;
-use crate::sim::Vec3;
-use crate::sim::WallId;
-use crate::sim::{broken_bonds_table, names, SnapshotWriter};
-use crate::sim::{StageTimers, Stepper};
-use crate::table::{fmt_f64, Table};
+use crate::error::Result;
+use crate::sim::{BreakMode, Reaction, SnapshotWriter, StageTimers, Stepper, System, Vec3};
 
-/// What the run measures and when it ends.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Test {
-    /// The shear test.
-    Shear(ShearFixture),
-    /// The cutting test (run by [`super::cut::run_cut`]; the generic [`run`] reports the
-    /// tangential force and the feed travel).
-    Cut(super::cut::CutFixture),
-    /// Run for a fixed time, no measured tool.
-    Free {
-        /// End time, s.
-        end_time_s: f64,
-    },
+/// The sampling plan of a run, as the driver follows it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Schedule {
+    /// Steps between samples.
+    pub sample_every: u64,
+    /// The step at which the run ends; a protocol may move it at a sample (the cut goes on
+    /// while the tool still pushes an unseparated stalk).
+    pub end_step: u64,
 }
 
-impl Test {
-    /// The planned end time, s.
-    pub fn end_time_s(&self) -> f64 {
-        match self {
-            Test::Shear(f) => f.max_travel_m / f.speed_m_s,
-            Test::Cut(f) => f.end_time_s,
-            Test::Free { end_time_s } => *end_time_s,
-        }
-    }
-    /// The measured tool, if any.
-    pub fn tool(&self) -> Option<(WallId, Vec3, f64)> {
-        match self {
-            Test::Shear(f) => Some((f.blade, f.direction, f.speed_m_s)),
-            Test::Cut(f) => Some((f.tool, Vec3::new(0.0, 1.0, 0.0), f.kinematics.feed_m_s)),
-            Test::Free { .. } => None,
-        }
-    }
+/// What a protocol tells the driver after a sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Control {
+    /// Go on to the next sample.
+    Continue,
+    /// End the run now (the protocol's stop rule is met).
+    Stop,
 }
 
-/// A scenario ready to run.
-#[derive(Debug, Clone)]
-pub struct Prepared {
-    /// The system at t = 0.
-    pub system: System,
-    /// Its stability limits.
-    pub limits: TimeStepLimits,
-    /// The test.
-    pub test: Test,
-}
-
-/// Builds the system of a scenario and its test fixture.
-pub fn prepare(sc: &Scenario, base: &Path) -> Result<Prepared> {
-    let built = build_system(sc, base)?;
-    let mut system = built.system;
-    let test = match (&sc.shear, &sc.tool) {
-        (Some(cfg), _) => Test::Shear(add_shear_fixture(&mut system, &sc.stalk, cfg)),
-        (None, Some(_)) => Test::Cut(super::cut::add_cut_fixture(&mut system, sc, base)?),
-        (None, None) => Test::Free {
-            end_time_s: sc.simulation.end_time_s,
-        },
-    };
-    Ok(Prepared {
-        system,
-        limits: built.limits,
-        test,
-    })
-}
-
-/// One force sample: means over its interval.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ForceSample {
-    /// End of the interval, s.
-    pub time_s: f64,
-    /// Tool travel since t = 0, m.
-    pub travel_m: f64,
-    /// Tool resistance along its motion (the measured force), N.
-    pub force_n: f64,
-    /// Mean reaction of each wall.
-    #[serde(skip)]
-    pub walls: Vec<Reaction>,
-    /// Force the stalk puts on the clamps (sum over clamped particles), N.
-    #[serde(skip)]
-    pub clamp_force: Vec3,
-    /// Bonds broken so far.
-    pub bonds_broken: usize,
-    /// Kinetic energy at the end of the interval, J.
-    pub kinetic_energy_j: f64,
+/// An experiment on the engine: its fixture is already in the [`System`]; the protocol records
+/// what it measures at each sample, decides when to stop and builds its result.
+pub trait Protocol {
+    /// The run's result.
+    type Output;
+    /// The planned end, s (the run takes ⌈end / dt⌉ steps unless the protocol stops it or
+    /// moves [`Schedule::end_step`]).
+    fn end_time_s(&self) -> f64;
+    /// At each sample point, with each wall's mean reaction over the interval (in
+    /// `sys.walls` order): record the sample, maybe move `schedule.end_step`, say whether to go
+    /// on. Not called once the run stopped on instability or non-finite state.
+    fn sample(&mut self, sys: &System, walls: Vec<Reaction>, schedule: &mut Schedule) -> Control;
+    /// The result, from the final state and the run's statistics.
+    fn finish(self, sys: &System, run: RunStats) -> Result<Self::Output>;
 }
 
 /// How a run ended.
@@ -125,6 +71,37 @@ impl RunStatus {
             RunStatus::NonFinite(m) | RunStatus::Unstable(m) => Some(m),
         }
     }
+}
+
+/// What every run reports, whatever its protocol.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunStats {
+    /// Bonds at the start (or formed later).
+    pub bonds_initial: usize,
+    /// Bonds broken.
+    pub bonds_broken: usize,
+    /// Of which in tension.
+    pub bonds_broken_tensile: usize,
+    /// Particles.
+    pub particles: usize,
+    /// Particles frozen on leaving the domain.
+    pub particles_lost: usize,
+    /// Steps taken.
+    pub steps: u64,
+    /// Time step, s.
+    pub dt_s: f64,
+    /// Simulated time, s.
+    pub simulated_s: f64,
+    /// Wall-clock time of the stepping, s.
+    pub wall_s: f64,
+    /// Particle-steps per wall-clock second.
+    pub particle_steps_per_s: f64,
+    /// Threads.
+    pub threads: usize,
+    /// Per-stage timings.
+    pub timers: StageTimers,
+    /// How it ended.
+    pub status: RunStatus,
 }
 
 /// Guards a run against numerical instability. The bonds form stress-free, so the particles'
@@ -186,50 +163,7 @@ impl EnergyGuard {
     }
 }
 
-/// A run's results.
-#[derive(Debug, Clone, Serialize)]
-pub struct RunResult {
-    /// Force samples.
-    pub samples: Vec<ForceSample>,
-    /// Peak tool force, N.
-    pub peak_force_n: f64,
-    /// Tool travel at the peak, m.
-    pub travel_at_peak_m: f64,
-    /// Time of the peak, s.
-    pub time_at_peak_s: f64,
-    /// Bonds at the start.
-    pub bonds_initial: usize,
-    /// Bonds broken.
-    pub bonds_broken: usize,
-    /// Of which in tension.
-    pub bonds_broken_tensile: usize,
-    /// Of which in shear.
-    pub bonds_broken_shear: usize,
-    /// Particles.
-    pub particles: usize,
-    /// Clamped particles.
-    pub particles_fixed: usize,
-    /// Particles frozen on leaving the domain.
-    pub particles_lost: usize,
-    /// Steps taken.
-    pub steps: u64,
-    /// Time step, s.
-    pub dt_s: f64,
-    /// Simulated time, s.
-    pub simulated_s: f64,
-    /// Wall-clock time of the stepping, s.
-    pub wall_s: f64,
-    /// Particle-steps per wall-clock second.
-    pub particle_steps_per_s: f64,
-    /// Threads.
-    pub threads: usize,
-    /// Per-stage timings.
-    pub timers: StageTimers,
-    /// How it ended.
-    pub status: RunStatus,
-}
-
-/// Options of [`run`].
+/// Options of [`drive`].
 pub struct RunOptions<'a> {
     /// Worker threads.
     pub threads: usize,
@@ -247,7 +181,7 @@ pub struct RunOptions<'a> {
 
 impl<'a> RunOptions<'a> {
     /// Options from a scenario's `[simulation]` and `[output]`, no snapshots, no progress.
-    pub fn from_scenario(sc: &Scenario) -> RunOptions<'a> {
+    pub fn from_scenario(sc: &super::Scenario) -> RunOptions<'a> {
         RunOptions {
             threads: sc.simulation.threads,
             snapshot_dir: None,
@@ -259,18 +193,25 @@ impl<'a> RunOptions<'a> {
     }
 }
 
-/// Steps a prepared scenario to its end. Non-finite state ends the run cleanly (status
-/// `non_finite`, last good state kept and written as the final snapshot).
-pub fn run(prep: &mut Prepared, opts: RunOptions<'_>) -> Result<RunResult> {
+/// Runs `protocol` on `sys` to its end: steps to the next sample or snapshot, whichever comes
+/// first, in one go; at each sample takes the walls' mean reactions, checks the energy guard,
+/// then lets the protocol record and decide. Non-finite state or an unstable step ends the run
+/// cleanly (the status says why; the last good state is written as the final snapshot).
+pub fn drive<P: Protocol>(
+    sys: &mut System,
+    mut protocol: P,
+    opts: RunOptions<'_>,
+) -> Result<P::Output> {
     let mut opts = opts;
-    let sys = &mut prep.system;
     let mut stepper = Stepper::new(opts.threads)?;
     let dt = sys.params.dt_s;
-    let end = prep.test.end_time_s();
-    let total_steps = (end / dt).ceil() as u64;
-    let sample_every = ((opts.force_interval_s / dt).round() as u64).max(1);
+    let planned = (protocol.end_time_s() / dt).ceil() as u64;
+    let mut schedule = Schedule {
+        sample_every: ((opts.force_interval_s / dt).round() as u64).max(1),
+        end_step: planned,
+    };
     let snap_every = if opts.snapshots > 0 {
-        (total_steps / opts.snapshots as u64).max(1)
+        (planned / opts.snapshots as u64).max(1)
     } else {
         u64::MAX
     };
@@ -285,28 +226,25 @@ pub fn run(prep: &mut Prepared, opts: RunOptions<'_>) -> Result<RunResult> {
     for w in sys.walls.iter_mut() {
         w.take_mean_reaction();
     }
-    let mut samples = Vec::new();
-    let (mut peak, mut peak_travel, mut peak_time) = (0.0f64, 0.0, 0.0);
-    let tool = prep.test.tool();
     let t_start = Instant::now();
     let mut status = RunStatus::Completed;
     let mut last_snap = sys.steps;
     let guard = EnergyGuard::new(sys);
     let (mut wall_work, mut last_sample_t) = (0.0, sys.time_s);
-    while sys.steps < total_steps {
-        // Step to the next sample or snapshot, whichever comes first, in one go.
-        let next_sample = (sys.steps / sample_every + 1) * sample_every;
+    while sys.steps < schedule.end_step {
+        let every = schedule.sample_every;
+        let next_sample = (sys.steps / every + 1) * every;
         let next_snap = if snap_every == u64::MAX {
             u64::MAX
         } else {
             (sys.steps / snap_every + 1) * snap_every
         };
-        let target = next_sample.min(next_snap).min(total_steps);
+        let target = next_sample.min(next_snap).min(schedule.end_step);
         if let Err(nf) = stepper.steps(sys, target - sys.steps) {
             status = RunStatus::NonFinite(nf.to_error(sys).to_string());
             break;
         }
-        if sys.steps.is_multiple_of(sample_every) || sys.steps == total_steps {
+        if sys.steps.is_multiple_of(every) || sys.steps == schedule.end_step {
             let walls: Vec<Reaction> = sys
                 .walls
                 .iter_mut()
@@ -314,50 +252,19 @@ pub fn run(prep: &mut Prepared, opts: RunOptions<'_>) -> Result<RunResult> {
                 .collect();
             wall_work += EnergyGuard::wall_work(sys, &walls, sys.time_s - last_sample_t);
             last_sample_t = sys.time_s;
-            let travel = tool.map_or(0.0, |(_, _, v)| v * sys.time_s);
-            let force_n = tool.map_or(0.0, |(id, dir, _)| -walls[id.idx()].force.dot(dir));
-            let p = &sys.particles;
-            let mut clamp = Vec3::ZERO;
-            for i in 0..p.len() {
-                if p.fixed[i] {
-                    clamp += p.force[i];
-                }
-            }
-            let s = ForceSample {
-                time_s: sys.time_s,
-                travel_m: travel,
-                force_n,
-                walls,
-                clamp_force: clamp,
-                bonds_broken: sys.broken.len(),
-                kinetic_energy_j: p.kinetic_energy(),
-            };
-            if s.force_n > peak {
-                peak = s.force_n;
-                peak_travel = travel;
-                peak_time = s.time_s;
-            }
-            let done = match prep.test {
-                Test::Shear(f) => {
-                    peak > 0.0
-                        && s.force_n < f.stop_fraction * peak
-                        && travel > peak_travel + f.stop_after_peak_m
-                }
-                Test::Cut(_) | Test::Free { .. } => false,
-            };
-            samples.push(s);
-            if let Some(cb) = opts.progress.as_mut() {
-                cb(sys.time_s, end);
-            }
             if let Some(m) = guard.check(sys, wall_work) {
                 status = RunStatus::Unstable(m);
                 break;
             }
-            if done {
+            let control = protocol.sample(sys, walls, &mut schedule);
+            if let Some(cb) = opts.progress.as_mut() {
+                cb(sys.time_s, schedule.end_step as f64 * dt);
+            }
+            if control == Control::Stop {
                 break;
             }
         }
-        if sys.steps.is_multiple_of(snap_every) && sys.steps < total_steps {
+        if sys.steps.is_multiple_of(snap_every) && sys.steps < schedule.end_step {
             if let Some(w) = writer.as_mut() {
                 w.write(sys)?;
                 last_snap = sys.steps;
@@ -377,26 +284,11 @@ pub fn run(prep: &mut Prepared, opts: RunOptions<'_>) -> Result<RunResult> {
         .filter(|b| b.mode == BreakMode::Tensile)
         .count();
     let steps = stepper.timers.steps;
-    // The reported peak is that of the force averaged over a travel window (single bond
-    // failures make the raw force ragged; the bench's load cell averages too).
-    if let Test::Shear(f) = prep.test {
-        if let Some((k, v)) = smoothed_peak(&samples, f.peak_window_m) {
-            peak = v;
-            peak_travel = samples[k].travel_m;
-            peak_time = samples[k].time_s;
-        }
-    }
-    Ok(RunResult {
-        samples,
-        peak_force_n: peak,
-        travel_at_peak_m: peak_travel,
-        time_at_peak_s: peak_time,
+    let stats = RunStats {
         bonds_initial: bonds_initial.max(sys.bonds.len()),
         bonds_broken: sys.broken.len(),
         bonds_broken_tensile: tensile,
-        bonds_broken_shear: sys.broken.len() - tensile,
         particles: sys.particles.len(),
-        particles_fixed: sys.particles.fixed.iter().filter(|f| **f).count() - sys.lost.len(),
         particles_lost: sys.lost.len(),
         steps,
         dt_s: dt,
@@ -406,132 +298,6 @@ pub fn run(prep: &mut Prepared, opts: RunOptions<'_>) -> Result<RunResult> {
         threads: stepper.threads(),
         timers: stepper.timers,
         status,
-    })
-}
-
-/// The largest mean of `force_n` over a trailing window of `window_m` of travel: (index of the
-/// window's last sample, value).
-pub fn smoothed_peak(samples: &[ForceSample], window_m: f64) -> Option<(usize, f64)> {
-    let mut best: Option<(usize, f64)> = None;
-    let (mut start, mut sum) = (0usize, 0.0);
-    for (k, s) in samples.iter().enumerate() {
-        sum += s.force_n;
-        while samples[k].travel_m - samples[start].travel_m > window_m && start < k {
-            sum -= samples[start].force_n;
-            start += 1;
-        }
-        let mean = sum / (k - start + 1) as f64;
-        if best.is_none_or(|(_, b)| mean > b) {
-            best = Some((k, mean));
-        }
-    }
-    best
-}
-
-/// The force–displacement table: `time_s, travel_m, force_n`, per wall
-/// `{name}_fx_n … {name}_tz_nm, {name}_contacts`, `clamp_fx_n … clamp_fz_n`, `bonds_broken`,
-/// `kinetic_energy_j`.
-pub fn force_table(sys: &System, r: &RunResult) -> Table {
-    let mut cols: Vec<String> = vec!["time_s".into(), "travel_m".into(), "force_n".into()];
-    for w in &sys.walls {
-        for c in [
-            "fx_n", "fy_n", "fz_n", "tx_nm", "ty_nm", "tz_nm", "contacts",
-        ] {
-            cols.push(format!("{}_{c}", w.name));
-        }
-    }
-    cols.extend(
-        [
-            "clamp_fx_n",
-            "clamp_fy_n",
-            "clamp_fz_n",
-            "bonds_broken",
-            "kinetic_energy_j",
-        ]
-        .map(String::from),
-    );
-    let mut t = Table::new(cols);
-    for s in &r.samples {
-        let mut row = vec![fmt_f64(s.time_s), fmt_f64(s.travel_m), fmt_f64(s.force_n)];
-        for w in &s.walls {
-            for v in [
-                w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z,
-            ] {
-                row.push(fmt_f64(v));
-            }
-            row.push(w.contacts.to_string());
-        }
-        for v in [s.clamp_force.x, s.clamp_force.y, s.clamp_force.z] {
-            row.push(fmt_f64(v));
-        }
-        row.push(s.bonds_broken.to_string());
-        row.push(fmt_f64(s.kinetic_energy_j));
-        t.rows.push(row);
-    }
-    t
-}
-
-/// Writes `force.csv`, `summary.json` and `broken_bonds.csv` into `dir`.
-pub fn write_results(dir: &Path, sc: &Scenario, prep: &Prepared, r: &RunResult) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    force_table(&prep.system, r).write_csv(&dir.join(names::FORCE_CSV))?;
-    broken_bonds_table(&prep.system).write_csv(&dir.join(names::BROKEN_BONDS_CSV))?;
-    let mut result = serde_json::to_value(r).map_err(|e| Error::Sim(e.to_string()))?;
-    if let Some(o) = result.as_object_mut() {
-        o.remove("samples");
-    }
-    let summary = serde_json::json!({
-        "scenario": sc,
-        "time_step_limits": prep.limits,
-        "result": result,
-    });
-    let text = serde_json::to_string_pretty(&summary).map_err(|e| Error::Sim(e.to_string()))?;
-    crate::table::write_atomic(&dir.join(names::SUMMARY_JSON), text.as_bytes())
-}
-
-/// The halving check: peak force at the scenario's blade speed and at half of it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct SpeedCheck {
-    /// Blade speed of the scenario, m/s.
-    pub speed_m_s: f64,
-    /// Peak at that speed, N.
-    pub peak_n: f64,
-    /// Peak at half the speed, N.
-    pub peak_half_n: f64,
-    /// |peak − peak_half| / peak_half.
-    pub relative_change: f64,
-}
-
-/// Runs the shear test at its speed and at half of it.
-pub fn speed_check(sc: &Scenario, base: &Path, threads: usize) -> Result<SpeedCheck> {
-    let Some(shear) = sc.shear else {
-        return Err(Error::param(
-            "shear",
-            "the speed check needs a `[shear]` scenario",
-        ));
     };
-    let mut peaks = [0.0; 2];
-    for (k, f) in [1.0, 0.5].into_iter().enumerate() {
-        let mut s = sc.clone();
-        s.shear = Some(super::scenario::ShearConfig {
-            blade_speed_m_s: shear.blade_speed_m_s * f,
-            ..shear
-        });
-        // Same sampling in travel, not in time.
-        s.output.force_interval_s = sc.output.force_interval_s / f;
-        let mut prep = prepare(&s, base)?;
-        let mut o = RunOptions::from_scenario(&s);
-        o.threads = threads;
-        let r = run(&mut prep, o)?;
-        if let Some(m) = r.status.failure() {
-            return Err(Error::Sim(m.to_string()));
-        }
-        peaks[k] = r.peak_force_n;
-    }
-    Ok(SpeedCheck {
-        speed_m_s: shear.blade_speed_m_s,
-        peak_n: peaks[0],
-        peak_half_n: peaks[1],
-        relative_change: (peaks[0] - peaks[1]).abs() / peaks[1],
-    })
+    protocol.finish(sys, stats)
 }

@@ -12,6 +12,7 @@ pub mod calibrate;
 pub mod cut;
 pub mod driver;
 pub(crate) mod scenario;
+mod setup;
 pub mod shear;
 pub mod sweep;
 
@@ -20,12 +21,15 @@ pub use calibrate::{
 };
 pub use cut::{run_cut, CutConfig, CutFixture, CutResult, FaceConfig};
 pub use driver::{
-    force_table, prepare, run, speed_check, write_results, EnergyGuard, ForceSample, Prepared,
-    RunOptions, RunResult, RunStatus, SpeedCheck, Test,
+    drive, Control, EnergyGuard, Protocol, RunOptions, RunStats, RunStatus, Schedule,
 };
 pub use scenario::{
     build_system, BondsConfig, Built, ClampConfig, ClampEnds, ContactLawKind, GeometryConfig,
     GeometryFormat, MaterialsConfig, OutputConfig, Scenario, ScenarioFile, ShearConfig,
     SimulationConfig, WallConfig, WallShape,
 };
-pub use shear::{add_shear_fixture, ShearFixture, TOOL_MATERIAL};
+pub use setup::{prepare, Prepared, Test};
+pub use shear::{
+    add_shear_fixture, force_table, run, speed_check, write_results, ForceSample, ForceTest,
+    RunResult, ShearFixture, SpeedCheck, TOOL_MATERIAL,
+};

@@ -1,0 +1,153 @@
+//! The retained piece(s) of a cut, rendered by [`crate::render`] and scored by the same
+//! `section::score` call and parameters as photos.
+
+use std::path::PathBuf;
+
+use super::config::FaceConfig;
+use super::fixture::{clamp_sets, CutFixture, StalkGeometry};
+use super::fracture::{self, Zones};
+use crate::error::{Error, Result};
+use crate::render;
+use crate::scores::{CalibrationSource, ScoreRow, Source, Summary};
+use crate::section;
+use crate::sim::{names, System};
+use crate::table::fmt_f64;
+
+/// The particles of `sys` as the renderer reads them, with their intact bonds; particles that
+/// left the domain or lie beyond the stalk's ends (flung debris) are left out, so the clamped
+/// ends are where the renderer looks for them.
+pub fn render_particles(sys: &System, stalk: &StalkGeometry) -> render::Particles {
+    let p = &sys.particles;
+    let lost: std::collections::HashSet<usize> = sys.lost.iter().map(|i| i.idx()).collect();
+    let keep: Vec<usize> = (0..p.len())
+        .filter(|&i| {
+            !lost.contains(&i)
+                && p.pos[i].z - p.radius[i] >= stalk.z_m.0 - 1e-9
+                && p.pos[i].z + p.radius[i] <= stalk.z_m.1 + 1e-9
+        })
+        .collect();
+    let mut index = vec![usize::MAX; p.len()];
+    for (k, &i) in keep.iter().enumerate() {
+        index[i] = k;
+    }
+    let bonds = sys
+        .bonds
+        .links
+        .iter()
+        .zip(&sys.bonds.state)
+        .filter(|(l, s)| {
+            s.intact && index[l.i as usize] != usize::MAX && index[l.j as usize] != usize::MAX
+        })
+        .map(|(l, _)| render::Bond {
+            a: render::ParticleId(p.tag[l.i as usize]),
+            b: render::ParticleId(p.tag[l.j as usize]),
+            intact: true,
+        })
+        .collect();
+    render::Particles {
+        ids: keep.iter().map(|&i| render::ParticleId(p.tag[i])).collect(),
+        positions: keep.iter().map(|&i| p.pos[i].to_array()).collect(),
+        radii: keep.iter().map(|&i| p.radius[i]).collect(),
+        types: Some(keep.iter().map(|&i| p.material[i] as i64 + 1).collect()),
+        velocities: Some(keep.iter().map(|&i| p.vel[i].to_array()).collect()),
+        bonds: Some(bonds),
+        timestep: Some(sys.steps),
+        time_s: Some(sys.time_s),
+    }
+}
+
+/// The faces of one cut, rendered and scored.
+#[derive(Debug)]
+pub struct FaceScores {
+    /// Scores rows (`source = dem`), one per piece × azimuth.
+    pub rows: Vec<ScoreRow>,
+    /// The rendered faces (for images).
+    pub faces: Vec<render::FaceResult>,
+}
+
+/// Renders the retained piece(s) of `sys` and scores them with `section` — the same call and
+/// parameters as `cutface score` — into scores rows named `<name>_<piece>_az<azimuth>`, with
+/// `conditions` as carried columns.
+pub fn score_faces(
+    sys: &System,
+    fx: &CutFixture,
+    face: &FaceConfig,
+    section: &section::Params,
+    name: &str,
+    conditions: &[(String, String)],
+) -> Result<FaceScores> {
+    let bp = face.batch_params(section.clone())?;
+    let snap = render_particles(sys, &fx.stalk);
+    let path = PathBuf::from(format!("{name}/{}", names::PARTICLES_DUMP));
+    let (lo, hi) = clamp_sets(sys, &fx.stalk);
+    let faces = if fracture::joined(sys, &lo, &hi) {
+        // Not cut through: there is no face to look at (the study's "incomplete cut").
+        let spanning = fracture::classify(
+            sys,
+            &lo,
+            &hi,
+            Zones::new(
+                fx.stalk.z_m.0,
+                fx.stalk.z_m.1,
+                fx.clamp_m,
+                fx.blade_z_m,
+                fx.stalk.particle_diameter_m,
+            ),
+        )
+        .bonds_spanning_cut;
+        bp.ends
+            .iter()
+            .flat_map(|&end| {
+                bp.azimuths_deg.iter().map(move |&az| render::FaceResult {
+                    timestep: Some(sys.steps),
+                    time_s: Some(sys.time_s),
+                    piece: end,
+                    azimuth_deg: az,
+                    particles: 0,
+                    loose_particles: 0,
+                    image: None,
+                    view: None,
+                    score: Err(Error::Section(format!(
+                        "the stalk is not cut through ({spanning} intact bond(s) span the cut; fracture mode incomplete): no face"
+                    ))),
+                })
+            })
+            .collect()
+    } else {
+        render::batch::run_snapshots(&path, &[snap], &bp)
+    };
+    let rows = faces
+        .iter()
+        .map(|f| {
+            let sample = format!(
+                "{name}_{}_az{:03}",
+                f.piece.name(),
+                f.azimuth_deg.round() as i64
+            );
+            ScoreRow {
+                sample: sample.clone(),
+                source: Source::Dem,
+                path: path.display().to_string(),
+                manifest: conditions.to_vec(),
+                extra: vec![
+                    (
+                        "timestep".into(),
+                        f.timestep.map(|t| t.to_string()).unwrap_or_default(),
+                    ),
+                    ("time_s".into(), f.time_s.map(fmt_f64).unwrap_or_default()),
+                    ("azimuth_deg".into(), fmt_f64(f.azimuth_deg)),
+                    ("piece".into(), f.piece.name().into()),
+                    ("particles".into(), f.particles.to_string()),
+                    ("loose_particles".into(), f.loose_particles.to_string()),
+                ],
+                calibration: Some((face.um_per_px, CalibrationSource::Render)),
+                outcome: f
+                    .score
+                    .as_ref()
+                    .map(Summary::from)
+                    .map_err(|e| format!("{sample}: {e}")),
+            }
+        })
+        .collect();
+    Ok(FaceScores { rows, faces })
+}
