@@ -1,4 +1,6 @@
-//! Calibration of the bond strengths on the shear test: the strengths of all layer pairs are
+//! Calibration of the bond strengths on a test's peak force — generic over the protocol: the
+//! shear test's peak ([`super::shear::ForceTest`]) or the cut's peak resultant
+//! ([`super::cut::CutTest`]), or any measurement a caller passes to [`calibrate_by`]. The strengths of all layer pairs are
 //! scaled by one factor s (σc and τc jointly, or only one of them) and s is found by a
 //! bracketing root find on ln(peak force) − ln(target) over ln s — secant steps until the
 //! target is bracketed, then the Illinois variant of regula falsi — until the peak is within
@@ -9,11 +11,53 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::driver::RunOptions;
+use super::cut::run_cut;
+use super::driver::{RunOptions, RunStatus};
 use super::scenario::Scenario;
-use super::setup::prepare;
+use super::setup::{prepare, Test};
 use super::shear::run;
 use crate::error::{Error, Result};
+
+/// What one calibration run measured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Measured {
+    /// The peak force the calibration aims at, N.
+    pub peak_n: f64,
+    /// Wall-clock time of the run, s.
+    pub wall_s: f64,
+    /// How the run ended.
+    pub status: RunStatus,
+}
+
+/// Runs the test `sc` selects and measures its peak force: the shear test's peak of the
+/// travel-averaged blade force, or the cut's peak resultant.
+pub fn measure_peak(sc: &Scenario, base: &Path, threads: usize) -> Result<Measured> {
+    let mut prep = prepare(sc, base)?;
+    let mut opts = RunOptions::from_scenario(sc);
+    opts.threads = threads;
+    match prep.test {
+        Test::Shear(_) => {
+            let r = run(&mut prep, opts)?;
+            Ok(Measured {
+                peak_n: r.peak_force_n,
+                wall_s: r.run.wall_s,
+                status: r.run.status,
+            })
+        }
+        Test::Cut(_) => {
+            let r = run_cut(&mut prep, opts)?;
+            Ok(Measured {
+                peak_n: r.peaks.resultant_n,
+                wall_s: r.run.wall_s,
+                status: r.run.status,
+            })
+        }
+        Test::Free { .. } => Err(Error::param(
+            "shear",
+            "calibration needs a test with a measured force: a `[shear]` or a `[tool]` scenario",
+        )),
+    }
+}
 
 /// Which strengths the factor scales.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -95,22 +139,35 @@ pub fn scaled(sc: &Scenario, adjust: Adjust, s: f64) -> Scenario {
     out
 }
 
-/// Runs the calibration; `on_run` sees each run as it finishes.
+/// Runs the calibration on the peak force of the test `sc` selects ([`measure_peak`]);
+/// `on_run` sees each run as it finishes.
 pub fn calibrate(
     sc: &Scenario,
     base: &Path,
     o: &CalibrationOptions,
     on_run: &mut dyn FnMut(&Iteration),
 ) -> Result<Calibration> {
-    if sc.shear.is_none() {
+    if sc.shear.is_none() && sc.tool.is_none() {
         return Err(Error::param(
             "shear",
-            "calibration needs a `[shear]` scenario",
+            "calibration needs a test with a measured force: a `[shear]` or a `[tool]` scenario",
         ));
     }
+    let threads = o.threads;
+    calibrate_by(sc, o, on_run, &mut |trial| measure_peak(trial, base, threads))
+}
+
+/// The calibration loop over any measurement: `measure` runs a trial scenario (the strengths
+/// scaled) and returns its peak force.
+pub fn calibrate_by(
+    sc: &Scenario,
+    o: &CalibrationOptions,
+    on_run: &mut dyn FnMut(&Iteration),
+    measure: &mut dyn FnMut(&Scenario) -> Result<Measured>,
+) -> Result<Calibration> {
     if !(o.target_n > 0.0 && o.target_n.is_finite()) {
         return Err(Error::param(
-            "target-force",
+            "target_n",
             "must be a positive number of newtons",
         ));
     }
@@ -120,31 +177,28 @@ pub fn calibrate(
     let mut iterations: Vec<Iteration> = Vec::new();
     let mut eval = |s: f64, iterations: &mut Vec<Iteration>| -> Result<f64> {
         let trial = scaled(sc, o.adjust, s);
-        let mut prep = prepare(&trial, base)?;
-        let mut opts = RunOptions::from_scenario(&trial);
-        opts.threads = o.threads;
-        let r = run(&mut prep, opts)?;
-        if let Some(m) = r.run.status.failure() {
+        let r = measure(&trial)?;
+        if let Some(m) = r.status.failure() {
             return Err(Error::Sim(format!(
                 "run {} (scale {s:.4}): {m}",
                 iterations.len() + 1
             )));
         }
-        if r.peak_force_n.is_nan() || r.peak_force_n <= 0.0 {
-            return Err(Error::Sim("the shear test saw no blade force".into()));
+        if r.peak_n.is_nan() || r.peak_n <= 0.0 {
+            return Err(Error::Sim("the test saw no force".into()));
         }
         let it = Iteration {
             run: iterations.len() + 1,
             scale: s,
             normal_strength_pa: trial.bonds.params().map(|p| p.normal_strength_pa),
             shear_strength_pa: trial.bonds.params().map(|p| p.shear_strength_pa),
-            peak_n: r.peak_force_n,
-            error: (r.peak_force_n - o.target_n) / o.target_n,
-            wall_s: r.run.wall_s,
+            peak_n: r.peak_n,
+            error: (r.peak_n - o.target_n) / o.target_n,
+            wall_s: r.wall_s,
         };
         on_run(&it);
         iterations.push(it);
-        Ok((r.peak_force_n / o.target_n).ln())
+        Ok((r.peak_n / o.target_n).ln())
     };
     let within = |y: f64| (y.exp() - 1.0).abs() <= o.tolerance;
     // (x = ln s, y = ln F/target) pairs.
