@@ -3,12 +3,14 @@
 
 use anyhow::{bail, Context};
 use cutface::manifest::Manifest;
-use cutface::render::batch::{self, BatchParams, FaceResult};
+use cutface::render::batch::{self, BatchParams};
 use cutface::render::io::{ColumnMap, Format, LengthUnit, ReadOptions, TimestepSel};
-use cutface::render::{Axis, End, FragmentParams, Look, Loose, ViewParams};
-use cutface::scores::{scores_table, CalibrationSource, ScoreRow, Source, Summary};
+use cutface::render::{
+    face_row, failed_row, Axis, End, FragmentParams, Look, Loose, RowSource, ViewParams,
+};
+use cutface::scores::{scores_table, ScoreRow};
 use cutface::synth::appearance::Plate;
-use cutface::table::{fmt_f64, write_atomic, Table};
+use cutface::table::{write_atomic, Table};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -240,29 +242,6 @@ fn expand(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-fn az_name(a: f64) -> String {
-    if a.fract() == 0.0 {
-        format!("{:03}", a as i64)
-    } else {
-        format!("{a}")
-    }
-}
-
-/// The sample name of a face: `<base>[_t<timestep>][_<piece>]_az<azimuth>`, where the base is
-/// the manifest's `sample` or the file stem.
-fn sample_name(base: &str, f: &FaceResult, both: bool) -> String {
-    let mut s = base.to_string();
-    if let Some(t) = f.timestep {
-        s.push_str(&format!("_t{t}"));
-    }
-    if both {
-        s.push('_');
-        s.push_str(f.piece.name());
-    }
-    s.push_str(&format!("_az{}", az_name(f.azimuth_deg)));
-    s
-}
-
 /// Runs `cutface render`.
 pub fn run(a: RenderArgs) -> anyhow::Result<ExitCode> {
     // Phase 1: validate the arguments without touching files.
@@ -278,11 +257,10 @@ pub fn run(a: RenderArgs) -> anyhow::Result<ExitCode> {
     for d in [&cfg.images, &cfg.overlays].into_iter().flatten() {
         std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
     }
-    let both = cfg.batch.ends.len() > 1;
     let per_file: Vec<anyhow::Result<Vec<ScoreRow>>> = pool.install(|| {
         files
             .par_iter()
-            .map(|f| render_file(f, manifest.as_ref(), &cfg, both))
+            .map(|f| render_file(f, manifest.as_ref(), &cfg))
             .collect()
     });
     let mut rows = Vec::new();
@@ -323,7 +301,6 @@ fn render_file(
     path: &Path,
     manifest: Option<&Manifest>,
     cfg: &Config,
-    both: bool,
 ) -> anyhow::Result<Vec<ScoreRow>> {
     let mrow = manifest.and_then(|m| m.lookup(path));
     let carried = match (manifest, mrow) {
@@ -333,38 +310,23 @@ fn render_file(
     let base = mrow
         .and_then(|r| manifest.unwrap().sample(r))
         .unwrap_or_else(|| stem(path));
-    let row = |sample: String,
-               extra: Vec<(String, String)>,
-               um: f64,
-               outcome: Result<Summary, String>| ScoreRow {
-        sample,
-        source: Source::Dem,
-        path: path.display().to_string(),
-        manifest: carried.clone(),
-        extra,
-        calibration: Some((um, CalibrationSource::Render)),
-        outcome,
+    let mut src = RowSource {
+        base: &base,
+        path,
+        carried: &carried,
+        um_per_px: cfg.batch.view.um_per_px,
+        several_snapshots: false,
     };
     let mut params = cfg.batch.clone();
     if let (Some(m), Some(r)) = (manifest, mrow) {
         match m.number(r, "um_per_px") {
             Ok(Some(u)) if u.is_finite() && u > 0.0 => params.view.um_per_px = u,
             Ok(Some(u)) => {
-                return Ok(vec![row(
-                    base,
-                    no_extra(),
-                    params.view.um_per_px,
-                    Err(format!("manifest um_per_px {u} is not a positive number")),
-                )])
+                return Ok(vec![failed_row(&src, format!("manifest um_per_px {u} is not a positive number"))])
             }
             Ok(None) => {}
             Err(e) => {
-                return Ok(vec![row(
-                    base,
-                    no_extra(),
-                    params.view.um_per_px,
-                    Err(e.to_string()),
-                )])
+                return Ok(vec![failed_row(&src, e.to_string())])
             }
         }
         // As for photos, a row's crop_x0..crop_y1 fix the crop (rendered image px).
@@ -372,24 +334,21 @@ fn render_file(
             Ok(Some(b)) => params.section.crop = cutface::section::CropMode::Fixed(b),
             Ok(None) => {}
             Err(e) => {
-                return Ok(vec![row(
-                    base,
-                    no_extra(),
-                    params.view.um_per_px,
-                    Err(e.to_string()),
-                )])
+                return Ok(vec![failed_row(&src, e.to_string())])
             }
         }
     }
-    let um = params.view.um_per_px;
+    src.um_per_px = params.view.um_per_px;
     let bonds = cfg.bonds.as_deref().map(|t| batch::bonds_path(t, path));
     let snaps = match batch::read(path, bonds.as_deref(), &params.read) {
         Ok(s) => s,
-        Err(e) => return Ok(vec![row(base, no_extra(), um, Err(e.to_string()))]),
+        Err(e) => return Ok(vec![failed_row(&src, e.to_string())]),
     };
+    src.several_snapshots = snaps.len() > 1;
     let mut out = Vec::new();
     for f in batch::run_snapshots(path, &snaps, &params) {
-        let name = sample_name(&base, &f, both);
+        let row = face_row(&src, &f);
+        let name = row.sample.clone();
         if let (Some(d), Some(img)) = (&cfg.images, &f.image) {
             save_png(
                 &d.join(format!("{}.png", name.replace(['/', '\\'], "__"))),
@@ -414,26 +373,7 @@ fn render_file(
             };
             save_png(&d.join(cutface::batch::overlay_name(&name)), &ov)?;
         }
-        let extra = vec![
-            (
-                "timestep".to_string(),
-                f.timestep.map(|t| t.to_string()).unwrap_or_default(),
-            ),
-            (
-                "time_s".to_string(),
-                f.time_s.map(fmt_f64).unwrap_or_default(),
-            ),
-            (EXTRA[2].to_string(), fmt_f64(f.azimuth_deg)),
-            (EXTRA[3].to_string(), f.piece.name().to_string()),
-            (EXTRA[4].to_string(), f.particles.to_string()),
-            (EXTRA[5].to_string(), f.loose_particles.to_string()),
-        ];
-        let outcome = f
-            .score
-            .as_ref()
-            .map(Summary::from)
-            .map_err(|e| format!("{}: {name}: {e}", path.display()));
-        out.push(row(name, extra, um, outcome));
+        out.push(row);
     }
     Ok(out)
 }
@@ -466,24 +406,6 @@ fn unite(a: Table, b: Table) -> Table {
         }
     }
     t
-}
-
-/// The renderer's extra columns of the scores table.
-const EXTRA: [&str; 6] = [
-    "timestep",
-    "time_s",
-    "azimuth_deg",
-    "piece",
-    "particles",
-    "loose_particles",
-];
-
-/// The extra columns, empty (a file that could not be read), so every table has them.
-fn no_extra() -> Vec<(String, String)> {
-    EXTRA
-        .iter()
-        .map(|c| (c.to_string(), String::new()))
-        .collect()
 }
 
 fn save_png(path: &Path, img: &image::RgbImage) -> anyhow::Result<()> {

@@ -10,6 +10,7 @@ mod grid;
 pub mod io;
 pub mod raster;
 pub mod view;
+pub mod rows;
 
 pub use batch::{BatchParams, FaceResult};
 pub use face::{picture, pieces, render_piece, Look, Piece};
@@ -17,4 +18,5 @@ pub use fragment::{retained, Axis, End, Fragment, FragmentParams, Loose};
 pub use io::{
     read_bonds, read_particles, Bond, Format, ParticleId, Particles, ReadOptions, TimestepSel,
 };
+pub use rows::{face_row, failed_row, sample_name, RowSource, FACE_COLUMNS};
 pub use view::{View, ViewParams};

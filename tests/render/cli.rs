@@ -69,8 +69,8 @@ fn every_real_tool_file_becomes_scores_rows() {
         .map(|r| t.get(r, "timestep").unwrap())
         .collect();
     assert_eq!(&ts[..6], &["20", "20", "20", "20", "10", "10"]);
-    assert!(d.path().join("img/liggghts_dump_0_az090.png").is_file());
-    assert!(d.path().join("ov/particles_example_az000.png").is_file());
+    assert!(d.path().join("img/liggghts_dump_0_min_az090.png").is_file());
+    assert!(d.path().join("ov/particles_example_min_az000.png").is_file());
 }
 
 #[test]
@@ -211,7 +211,7 @@ fn simulator_dump_with_bonds_both_pieces_and_manifest() {
         );
         assert_eq!(t.get(r, "status"), Some("ok"), "{:?}", t.rows[r]);
     }
-    assert_eq!(t.get(0, "sample"), Some("run1_t1000_min_az000"));
+    assert_eq!(t.get(0, "sample"), Some("run1_min_az000"));
     assert_eq!(t.get(0, "piece"), Some("min"));
     assert_eq!(
         t.get(0, "particles"),
@@ -353,7 +353,7 @@ fn generated_4500_particle_stalk_scores_at_four_azimuths() {
         // A flat cut through 0.1 mm particles: relief of a fraction of a particle radius.
         assert!(ra > 1.0 && ra < 50.0, "Ra_c {ra} µm");
     }
-    let img = image::open(d.path().join("img/cut4500_t5000_az090.png")).unwrap();
+    let img = image::open(d.path().join("img/cut4500_min_az090.png")).unwrap();
     assert!(img.width() > 600 && img.height() > 300);
 }
 

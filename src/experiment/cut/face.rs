@@ -8,10 +8,9 @@ use super::fixture::{clamp_sets, CutFixture, StalkGeometry};
 use super::fracture::{self, Zones};
 use crate::error::{Error, Result};
 use crate::render;
-use crate::scores::{CalibrationSource, ScoreRow, Source, Summary};
+use crate::scores::ScoreRow;
 use crate::section;
 use crate::sim::{names, System};
-use crate::table::fmt_f64;
 
 /// The particles of `sys` as the renderer reads them, with their intact bonds; particles that
 /// left the domain or lie beyond the stalk's ends (flung debris) are left out, so the clamped
@@ -66,7 +65,7 @@ pub struct FaceScores {
 }
 
 /// Renders the retained piece(s) of `sys` and scores them with `section` — the same call and
-/// parameters as `cutface score` — into scores rows named `<name>_<piece>_az<azimuth>`, with
+/// parameters as `cutface score` — into scores rows named by [`render::sample_name`], with
 /// `conditions` as carried columns.
 pub fn score_faces(
     sys: &System,
@@ -116,38 +115,13 @@ pub fn score_faces(
     } else {
         render::batch::run_snapshots(&path, &[snap], &bp)
     };
-    let rows = faces
-        .iter()
-        .map(|f| {
-            let sample = format!(
-                "{name}_{}_az{:03}",
-                f.piece.name(),
-                f.azimuth_deg.round() as i64
-            );
-            ScoreRow {
-                sample: sample.clone(),
-                source: Source::Dem,
-                path: path.display().to_string(),
-                manifest: conditions.to_vec(),
-                extra: vec![
-                    (
-                        "timestep".into(),
-                        f.timestep.map(|t| t.to_string()).unwrap_or_default(),
-                    ),
-                    ("time_s".into(), f.time_s.map(fmt_f64).unwrap_or_default()),
-                    ("azimuth_deg".into(), fmt_f64(f.azimuth_deg)),
-                    ("piece".into(), f.piece.name().into()),
-                    ("particles".into(), f.particles.to_string()),
-                    ("loose_particles".into(), f.loose_particles.to_string()),
-                ],
-                calibration: Some((face.um_per_px, CalibrationSource::Render)),
-                outcome: f
-                    .score
-                    .as_ref()
-                    .map(Summary::from)
-                    .map_err(|e| format!("{sample}: {e}")),
-            }
-        })
-        .collect();
+    let src = render::RowSource {
+        base: name,
+        path: &path,
+        carried: conditions,
+        um_per_px: face.um_per_px,
+        several_snapshots: false,
+    };
+    let rows = faces.iter().map(|f| render::face_row(&src, f)).collect();
     Ok(FaceScores { rows, faces })
 }
