@@ -6,7 +6,7 @@ use cutface::manifest::Manifest;
 use cutface::render::batch::{self, BatchParams};
 use cutface::render::io::{ColumnMap, Format, LengthUnit, ReadOptions, TimestepSel};
 use cutface::render::{
-    face_row, failed_row, Axis, End, FragmentParams, Look, Loose, RowSource, ViewParams,
+    face_row, failed_row, Axis, FragmentParams, Look, Loose, Pieces, RowSource, ViewParams,
 };
 use cutface::scores::{scores_table, ScoreRow};
 use cutface::synth::appearance::Plate;
@@ -159,12 +159,7 @@ fn resolve(a: RenderArgs) -> anyhow::Result<Config> {
             .unwrap_or_default(),
         bond_columns,
     };
-    let ends = match a.base.as_str() {
-        "min" => vec![End::Min],
-        "max" => vec![End::Max],
-        "both" => vec![End::Min, End::Max],
-        b => bail!("invalid parameter `--base`: `{b}` is not min, max or both"),
-    };
+    let ends = a.base.parse::<Pieces>()?.ends();
     let fragment = FragmentParams {
         gap_tolerance: a.gap_tol,
         clamp_depth: a.clamp_depth,
@@ -322,20 +317,19 @@ fn render_file(
         match m.number(r, "um_per_px") {
             Ok(Some(u)) if u.is_finite() && u > 0.0 => params.view.um_per_px = u,
             Ok(Some(u)) => {
-                return Ok(vec![failed_row(&src, format!("manifest um_per_px {u} is not a positive number"))])
+                return Ok(vec![failed_row(
+                    &src,
+                    format!("manifest um_per_px {u} is not a positive number"),
+                )])
             }
             Ok(None) => {}
-            Err(e) => {
-                return Ok(vec![failed_row(&src, e.to_string())])
-            }
+            Err(e) => return Ok(vec![failed_row(&src, e.to_string())]),
         }
         // As for photos, a row's crop_x0..crop_y1 fix the crop (rendered image px).
         match m.crop(r) {
             Ok(Some(b)) => params.section.crop = cutface::section::CropMode::Fixed(b),
             Ok(None) => {}
-            Err(e) => {
-                return Ok(vec![failed_row(&src, e.to_string())])
-            }
+            Err(e) => return Ok(vec![failed_row(&src, e.to_string())]),
         }
     }
     src.um_per_px = params.view.um_per_px;

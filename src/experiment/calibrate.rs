@@ -154,7 +154,9 @@ pub fn calibrate(
         ));
     }
     let threads = o.threads;
-    calibrate_by(sc, o, on_run, &mut |trial| measure_peak(trial, base, threads))
+    calibrate_by(sc, o, on_run, &mut |trial| {
+        measure_peak(trial, base, threads)
+    })
 }
 
 /// The calibration loop over any measurement: `measure` runs a trial scenario (the strengths

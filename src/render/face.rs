@@ -10,7 +10,8 @@ use crate::synth::appearance::{self, Appearance, Plate};
 use image::RgbImage;
 
 /// How coverage becomes a picture.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Look {
     /// The appearance model's plain preset ([`Appearance::plain`]): flat tissue colour on a
     /// flat plate, mixed by coverage; no streaks, shading, illumination, blur or noise.
@@ -28,7 +29,7 @@ impl std::str::FromStr for Look {
             "plain" => Ok(Look::Plain),
             "microscope" => Ok(Look::Microscope),
             _ => Err(Error::param(
-                "--appearance",
+                "appearance",
                 format!("`{s}` is not plain or microscope"),
             )),
         }

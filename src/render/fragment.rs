@@ -93,8 +93,48 @@ impl End {
     }
 }
 
+/// Which clamped end's piece is scored: `min` (the root end), `max` or `both`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Pieces {
+    /// The piece held at the low end. Default.
+    #[default]
+    Min,
+    /// The piece held at the high end.
+    Max,
+    /// Both, as separate rows.
+    Both,
+}
+
+impl Pieces {
+    /// The ends whose pieces are scored, in row order.
+    pub fn ends(self) -> Vec<End> {
+        match self {
+            Pieces::Min => vec![End::Min],
+            Pieces::Max => vec![End::Max],
+            Pieces::Both => vec![End::Min, End::Max],
+        }
+    }
+}
+
+impl std::str::FromStr for Pieces {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "min" => Ok(Pieces::Min),
+            "max" => Ok(Pieces::Max),
+            "both" => Ok(Pieces::Both),
+            _ => Err(Error::param(
+                "base",
+                format!("`{s}` is not min, max or both"),
+            )),
+        }
+    }
+}
+
 /// What to do with loose particles resting on the face.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Loose {
     /// Keep them (the microscope sees them). Default.
     #[default]
@@ -109,10 +149,7 @@ impl std::str::FromStr for Loose {
         match s {
             "keep" => Ok(Loose::Keep),
             "drop" => Ok(Loose::Drop),
-            _ => Err(Error::param(
-                "--loose",
-                format!("`{s}` is not keep or drop"),
-            )),
+            _ => Err(Error::param("loose", format!("`{s}` is not keep or drop"))),
         }
     }
 }

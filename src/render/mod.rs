@@ -9,12 +9,12 @@ pub mod fragment;
 mod grid;
 pub mod io;
 pub mod raster;
-pub mod view;
 pub mod rows;
+pub mod view;
 
 pub use batch::{BatchParams, FaceResult};
 pub use face::{picture, pieces, render_piece, Look, Piece};
-pub use fragment::{retained, Axis, End, Fragment, FragmentParams, Loose};
+pub use fragment::{retained, Axis, End, Fragment, FragmentParams, Loose, Pieces};
 pub use io::{
     read_bonds, read_particles, Bond, Format, ParticleId, Particles, ReadOptions, TimestepSel,
 };

@@ -70,7 +70,10 @@ fn every_real_tool_file_becomes_scores_rows() {
         .collect();
     assert_eq!(&ts[..6], &["20", "20", "20", "20", "10", "10"]);
     assert!(d.path().join("img/liggghts_dump_0_min_az090.png").is_file());
-    assert!(d.path().join("ov/particles_example_min_az000.png").is_file());
+    assert!(d
+        .path()
+        .join("ov/particles_example_min_az000.png")
+        .is_file());
 }
 
 #[test]

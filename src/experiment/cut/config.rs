@@ -4,8 +4,9 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::render::{self, Axis, End};
+use crate::render::{self, Axis, Look, Loose, Pieces};
 use crate::section;
+use crate::synth::appearance::Plate;
 
 /// `[cut]`: kinematics, start, end of the cutting test, and how the face is scored.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -71,13 +72,13 @@ pub struct FaceConfig {
     /// Azimuths of the side views, degrees. Default [0, 90, 180, 270].
     pub azimuths_deg: Vec<f64>,
     /// `microscope` or `plain`. Default `microscope`.
-    pub appearance: String,
+    pub appearance: Look,
     /// Stage plate: `dark` or `light`. Default `dark`.
-    pub plate: String,
+    pub plate: Plate,
     /// Loose particles on the face: `keep` or `drop`. Default `keep`.
-    pub loose: String,
+    pub loose: Loose,
     /// Piece scored: `min` (the root end), `max` or `both`. Default `min`.
-    pub base: String,
+    pub base: Pieces,
     /// Seed of the appearance model. Default 0.
     pub seed: u64,
     /// Save the rendered sections as PNG. Default true.
@@ -91,10 +92,10 @@ impl Default for FaceConfig {
         FaceConfig {
             um_per_px: 5.0,
             azimuths_deg: vec![0.0, 90.0, 180.0, 270.0],
-            appearance: "microscope".into(),
-            plate: "dark".into(),
-            loose: "keep".into(),
-            base: "min".into(),
+            appearance: Look::Microscope,
+            plate: Plate::Dark,
+            loose: Loose::Keep,
+            base: Pieces::Min,
             seed: 0,
             images: true,
             enabled: true,
@@ -144,36 +145,6 @@ impl FaceConfig {
     /// The renderer's batch parameters with the section pipeline's `section` parameters.
     pub fn batch_params(&self, section: section::Params) -> Result<render::BatchParams> {
         let k = |s: &str| format!("cut.face.{s}");
-        let look = self.appearance.parse::<render::Look>().map_err(|_| {
-            Error::param(
-                k("appearance"),
-                format!("`{}` is not microscope or plain", self.appearance),
-            )
-        })?;
-        let loose = self.loose.parse::<render::Loose>().map_err(|_| {
-            Error::param(k("loose"), format!("`{}` is not keep or drop", self.loose))
-        })?;
-        let plate = match self.plate.as_str() {
-            "dark" => crate::synth::appearance::Plate::Dark,
-            "light" => crate::synth::appearance::Plate::Light,
-            p => {
-                return Err(Error::param(
-                    k("plate"),
-                    format!("`{p}` is not dark or light"),
-                ))
-            }
-        };
-        let ends = match self.base.as_str() {
-            "min" => vec![End::Min],
-            "max" => vec![End::Max],
-            "both" => vec![End::Min, End::Max],
-            b => {
-                return Err(Error::param(
-                    k("base"),
-                    format!("`{b}` is not min, max or both"),
-                ))
-            }
-        };
         if self.azimuths_deg.is_empty() || !self.azimuths_deg.iter().all(|a| a.is_finite()) {
             return Err(Error::param(
                 k("azimuths_deg"),
@@ -188,16 +159,16 @@ impl FaceConfig {
             .map_err(|e| Error::param(k("um_per_px"), e.to_string()))?;
         Ok(render::BatchParams {
             axis: Some(Axis::Z),
-            ends,
+            ends: self.base.ends(),
             fragment: render::FragmentParams {
-                loose,
+                loose: self.loose,
                 ..render::FragmentParams::default()
             },
             view,
             azimuths_deg: self.azimuths_deg.clone(),
-            look,
+            look: self.appearance,
             seed: self.seed,
-            plate,
+            plate: self.plate,
             section,
             ..render::BatchParams::default()
         })

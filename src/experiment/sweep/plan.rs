@@ -121,10 +121,7 @@ pub fn resolve_key(sc: &Scenario, key: &str) -> Result<Option<String>> {
         1 => Ok(hits.into_iter().next()),
         _ => Err(Error::param(
             key,
-            format!(
-                "is ambiguous: {}; give the full path",
-                hits.join(", ")
-            ),
+            format!("is ambiguous: {}; give the full path", hits.join(", ")),
         )),
     }
 }

@@ -138,10 +138,7 @@ pub fn run_sweep(
     opts: &SweepOptions<'_>,
 ) -> Result<SweepReport> {
     if opts.jobs == 0 || opts.threads == 0 {
-        return Err(Error::param(
-            "jobs",
-            "jobs and threads must be at least 1",
-        ));
+        return Err(Error::param("jobs", "jobs and threads must be at least 1"));
     }
     let t0 = Instant::now();
     let runs = opts.out.join("runs");
