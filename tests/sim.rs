@@ -339,7 +339,7 @@ fn momentum_is_conserved_without_walls() {
         shear_strength_pa: 1e4,
         ..BondParams::default()
     };
-    sys.materials.bonds = [weak; 3];
+    sys.materials.bonds = vec![weak; 3];
     jiggle(&mut sys, 0.3, 5);
     let p0 = sys.particles.momentum();
     let l0 = sys.particles.angular_momentum();

@@ -88,16 +88,16 @@ pub struct CalibrationOptions {
 }
 
 /// One calibration run.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Iteration {
     /// Run number (1-based).
     pub run: usize,
     /// Strength factor relative to the scenario's strengths.
     pub scale: f64,
-    /// σc of EL–EL, EL–IP, IP–IP bonds, Pa.
-    pub normal_strength_pa: [f64; 3],
-    /// τc of EL–EL, EL–IP, IP–IP bonds, Pa.
-    pub shear_strength_pa: [f64; 3],
+    /// σc of each bond class (EL–EL, EL–IP, IP–IP, then `[[bonds.pairs]]`), Pa.
+    pub normal_strength_pa: Vec<f64>,
+    /// τc of each bond class, Pa.
+    pub shear_strength_pa: Vec<f64>,
     /// Peak force, N.
     pub peak_n: f64,
     /// (peak − target) / target.
@@ -192,8 +192,18 @@ pub fn calibrate_by(
         let it = Iteration {
             run: iterations.len() + 1,
             scale: s,
-            normal_strength_pa: trial.bonds.params().map(|p| p.normal_strength_pa),
-            shear_strength_pa: trial.bonds.params().map(|p| p.shear_strength_pa),
+            normal_strength_pa: trial
+                .bonds
+                .params()
+                .iter()
+                .map(|p| p.normal_strength_pa)
+                .collect(),
+            shear_strength_pa: trial
+                .bonds
+                .params()
+                .iter()
+                .map(|p| p.shear_strength_pa)
+                .collect(),
             peak_n: r.peak_n,
             error: (r.peak_n - o.target_n) / o.target_n,
             wall_s: r.wall_s,
@@ -278,6 +288,33 @@ pub fn rewrite_strengths(text: &str, sc: &Scenario, path: &Path) -> Result<Strin
             "shear_strength_pa",
             toml_edit::value(round_sig(p.shear_strength_pa)),
         );
+    }
+    if !sc.bonds.pairs.is_empty() {
+        let pairs = bonds
+            .get_mut("pairs")
+            .and_then(|p| p.as_array_of_tables_mut())
+            .ok_or_else(|| Error::parse(path, None, "`bonds.pairs` is not an array of tables"))?;
+        for (k, (t, p)) in pairs.iter_mut().zip(&sc.bonds.pairs).enumerate() {
+            let params = t
+                .entry("params")
+                .or_insert(toml_edit::table())
+                .as_table_like_mut()
+                .ok_or_else(|| {
+                    Error::parse(
+                        path,
+                        None,
+                        format!("`bonds.pairs[{k}].params` is not a table"),
+                    )
+                })?;
+            params.insert(
+                "normal_strength_pa",
+                toml_edit::value(round_sig(p.params.normal_strength_pa)),
+            );
+            params.insert(
+                "shear_strength_pa",
+                toml_edit::value(round_sig(p.params.shear_strength_pa)),
+            );
+        }
     }
     Ok(doc.to_string())
 }

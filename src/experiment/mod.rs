@@ -24,12 +24,12 @@ pub use driver::{
     drive, Control, EnergyGuard, Protocol, RunOptions, RunStats, RunStatus, Schedule,
 };
 pub use scenario::{
-    build_system, BondsConfig, Built, ClampConfig, ClampEnds, ContactLawKind, GeometryConfig,
-    GeometryFormat, MaterialsConfig, OutputConfig, Scenario, ScenarioFile, ShearConfig,
-    SimulationConfig, WallConfig, WallShape,
+    build_system, tool_material, BondPairConfig, BondsConfig, Built, ClampConfig, ClampEnds,
+    ContactLawKind, GeometryConfig, GeometryFormat, MaterialsConfig, OutputConfig, Scenario,
+    ScenarioFile, ShearConfig, SimulationConfig, WallConfig, WallShape, TOOL_MATERIAL_NAME,
 };
 pub use setup::{prepare, Prepared, Test};
 pub use shear::{
     add_shear_fixture, force_table, run, speed_check, write_results, ForceSample, ForceTest,
-    RunResult, ShearFixture, SpeedCheck, TOOL_MATERIAL,
+    RunResult, ShearFixture, SpeedCheck,
 };

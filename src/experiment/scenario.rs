@@ -16,7 +16,10 @@ use crate::sim::StalkSpec;
 use crate::sim::TriMesh;
 use crate::sim::Vec3;
 use crate::sim::{check_time_step, time_step_limits, TimeStepLimits};
-use crate::sim::{non_negative, positive, BondParams, Material, MaterialTable};
+use crate::sim::{
+    non_negative, positive, BondClass, BondClassEntry, BondParams, Material, MaterialEntry,
+    MaterialTable,
+};
 use crate::sim::{read_lammps_data, read_table, FileGeometry};
 use crate::sim::{BondFormation, SimParams, System};
 use crate::sim::{Layer, Particles};
@@ -108,8 +111,10 @@ pub enum GeometryFormat {
     Lammps,
 }
 
-/// `[materials]`: one table per layer and one for the tools.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// `[materials]`: one table per layer, any number of further particle materials, and one for
+/// the tools' bodies. Particle materials are indexed `el1, el2, ip`, then `other` by name (a
+/// geometry file's type t is material t − 1); the tool's material comes after them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MaterialsConfig {
     /// Outer epidermis.
@@ -120,7 +125,15 @@ pub struct MaterialsConfig {
     pub ip: Material,
     /// Blades, supports and walls (steel).
     pub tool: Material,
+    /// `[materials.other.NAME]`: further particle materials (e.g. the fine particles of a
+    /// multi-resolution band, or a layer of a file geometry); their bonds are in the IP classes
+    /// (`el_ip` with EL1/EL2, `ip_ip` otherwise) unless a `[[bonds.pairs]]` entry names them.
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub other: std::collections::BTreeMap<String, Material>,
 }
+
+/// The name of the tools' body material in the [`MaterialTable`].
+pub const TOOL_MATERIAL_NAME: &str = "tool";
 
 impl Default for MaterialsConfig {
     fn default() -> Self {
@@ -129,12 +142,25 @@ impl Default for MaterialsConfig {
             el2: Material::default(),
             ip: Material::default(),
             tool: Material::steel(),
+            other: Default::default(),
         }
     }
 }
 
+/// `[[bonds.pairs]]`: a bond class of its own for the bonds between two named materials.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BondPairConfig {
+    /// The two materials (`el1`, `el2`, `ip` or an `other` name; the same twice for bonds
+    /// within one material).
+    pub materials: [String; 2],
+    /// The class's parameters (fields left out take [`BondParams::default`]).
+    #[serde(default)]
+    pub params: BondParams,
+}
+
 /// `[bonds]`: formation, failure criterion, parameters per layer pair.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BondsConfig {
     /// Bond radius multiplier λ (R_B = λ·min r), 0 < λ ≤ 1. Default 1.0.
@@ -151,6 +177,9 @@ pub struct BondsConfig {
     pub el_ip: BondParams,
     /// IP–IP bonds.
     pub ip_ip: BondParams,
+    /// Classes of their own for named material pairs (after the three above, in order).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub pairs: Vec<BondPairConfig>,
 }
 
 impl Default for BondsConfig {
@@ -164,18 +193,29 @@ impl Default for BondsConfig {
             el_el: BondParams::default(),
             el_ip: BondParams::default(),
             ip_ip: BondParams::default(),
+            pairs: Vec::new(),
         }
     }
 }
 
 impl BondsConfig {
-    /// The three classes in [`BondClass`](crate::sim::BondClass) order.
-    pub fn params(&self) -> [BondParams; 3] {
-        [self.el_el, self.el_ip, self.ip_ip]
+    /// Every class's parameters in class order: `el_el, el_ip, ip_ip`, then `pairs`.
+    pub fn params(&self) -> Vec<BondParams> {
+        let mut v = vec![self.el_el, self.el_ip, self.ip_ip];
+        v.extend(self.pairs.iter().map(|p| p.params));
+        v
     }
     /// Mutable access in class order.
-    pub fn params_mut(&mut self) -> [&mut BondParams; 3] {
-        [&mut self.el_el, &mut self.el_ip, &mut self.ip_ip]
+    pub fn params_mut(&mut self) -> Vec<&mut BondParams> {
+        let mut v = vec![&mut self.el_el, &mut self.el_ip, &mut self.ip_ip];
+        v.extend(self.pairs.iter_mut().map(|p| &mut p.params));
+        v
+    }
+    /// The classes' keys in class order (`el_el`, …, `pairs[0]`, …).
+    pub fn keys(&self) -> Vec<String> {
+        let mut v: Vec<String> = ["el_el", "el_ip", "ip_ip"].map(String::from).to_vec();
+        v.extend((0..self.pairs.len()).map(|k| format!("pairs[{k}]")));
+        v
     }
 }
 
@@ -418,6 +458,15 @@ impl Scenario {
         self.materials.el2.validate("materials.el2")?;
         self.materials.ip.validate("materials.ip")?;
         self.materials.tool.validate("materials.tool")?;
+        for (name, m) in &self.materials.other {
+            if ["el1", "el2", "ip", TOOL_MATERIAL_NAME].contains(&name.as_str()) {
+                return Err(Error::param(
+                    format!("materials.other.{name}"),
+                    "the name is taken by a built-in material",
+                ));
+            }
+            m.validate(&format!("materials.other.{name}"))?;
+        }
         let b = &self.bonds;
         let lam = b.radius_multiplier;
         if !(lam > 0.0 && lam <= 1.0) {
@@ -436,6 +485,18 @@ impl Scenario {
         b.el_el.validate("bonds.el_el")?;
         b.el_ip.validate("bonds.el_ip")?;
         b.ip_ip.validate("bonds.ip_ip")?;
+        let names = self.particle_material_names();
+        for (k, p) in b.pairs.iter().enumerate() {
+            for m in &p.materials {
+                if !names.contains(m) {
+                    return Err(Error::param(
+                        format!("bonds.pairs[{k}].materials"),
+                        format!("`{m}` is not a particle material ({})", names.join(", ")),
+                    ));
+                }
+            }
+            p.params.validate(&format!("bonds.pairs[{k}].params"))?;
+        }
         non_negative("clamps.length_m", self.clamps.length_m)?;
         if let Some(s) = &self.shear {
             positive("shear.blade_speed_m_s", s.blade_speed_m_s)?;
@@ -491,10 +552,67 @@ impl Scenario {
         Ok(())
     }
 
-    /// The materials table (layers 0..3, tool 3) and bond parameters.
-    pub fn material_table(&self) -> MaterialTable {
+    /// The particle materials' names in index order: `el1, el2, ip`, then `other` by name.
+    pub fn particle_material_names(&self) -> Vec<String> {
+        let mut v: Vec<String> = ["el1", "el2", "ip"].map(String::from).to_vec();
+        v.extend(self.materials.other.keys().cloned());
+        v
+    }
+
+    /// The materials table: the particle materials ([`Self::particle_material_names`]), then
+    /// the tools' body material ([`TOOL_MATERIAL_NAME`]); bond classes `el_el, el_ip, ip_ip`
+    /// by layer (further materials count as IP), then one class per `[[bonds.pairs]]` entry.
+    pub fn material_table(&self) -> Result<MaterialTable> {
         let m = &self.materials;
-        MaterialTable::new(vec![m.el1, m.el2, m.ip, m.tool], self.bonds.params())
+        let names = self.particle_material_names();
+        let mut entries: Vec<MaterialEntry> = [m.el1, m.el2, m.ip]
+            .into_iter()
+            .chain(m.other.values().copied())
+            .zip(&names)
+            .map(|(material, name)| MaterialEntry {
+                name: name.clone(),
+                material,
+                body: false,
+            })
+            .collect();
+        entries.push(MaterialEntry {
+            name: TOOL_MATERIAL_NAME.into(),
+            material: m.tool,
+            body: true,
+        });
+        let n = entries.len();
+        let epidermis = |k: usize| k < 2;
+        let mut class_of = vec![0u32; n * n];
+        for a in 0..n {
+            for b in 0..n {
+                class_of[a * n + b] = match (epidermis(a), epidermis(b)) {
+                    (true, true) => BondClass::ElEl as u32,
+                    (false, false) => BondClass::IpIp as u32,
+                    _ => BondClass::ElIp as u32,
+                };
+            }
+        }
+        let b = &self.bonds;
+        let mut classes: Vec<BondClassEntry> = [BondClass::ElEl, BondClass::ElIp, BondClass::IpIp]
+            .into_iter()
+            .zip(b.params())
+            .map(|(c, params)| BondClassEntry {
+                name: c.key().into(),
+                params,
+            })
+            .collect();
+        for p in &b.pairs {
+            let idx = |name: &str| names.iter().position(|x| x == name).expect("validated");
+            let (i, j) = (idx(&p.materials[0]), idx(&p.materials[1]));
+            let c = classes.len() as u32;
+            class_of[i * n + j] = c;
+            class_of[j * n + i] = c;
+            classes.push(BondClassEntry {
+                name: format!("{}_{}", p.materials[0], p.materials[1]),
+                params: p.params,
+            });
+        }
+        MaterialTable::with_classes(entries, classes, class_of)
     }
 
     /// The simulation parameters with time step `dt_s`.
@@ -527,6 +645,16 @@ impl Scenario {
     }
 }
 
+/// The index of the tools' body material ([`TOOL_MATERIAL_NAME`]) in `sys`'s table.
+pub fn tool_material(sys: &System) -> Result<u8> {
+    sys.materials.index(TOOL_MATERIAL_NAME).ok_or_else(|| {
+        Error::param(
+            "materials.tool",
+            "the material table has no `tool` material for walls and tools",
+        )
+    })
+}
+
 /// A system built from a scenario, with its time-step limits.
 #[derive(Debug, Clone)]
 pub struct Built {
@@ -539,10 +667,11 @@ pub struct Built {
 /// Builds the particles (generated or read), clamps, bonds and extra walls; chooses and checks
 /// the time step. `base` is the folder relative geometry paths start from.
 pub fn build_system(sc: &Scenario, base: &Path) -> Result<Built> {
-    let mats = sc.material_table();
+    let mats = sc.material_table()?;
     let mut particles = Particles::default();
     let mut file_bonds = None;
     let layer_density = |l: Layer| mats.materials[l as usize].density_kg_m3;
+    let n_particle_materials = mats.body.iter().filter(|b| !**b).count();
     match &sc.geometry {
         None => {
             for (k, s) in sc.stalk.generate()?.into_iter().enumerate() {
@@ -565,12 +694,26 @@ pub fn build_system(sc: &Scenario, base: &Path) -> Result<Built> {
                 GeometryFormat::Lammps => read_lammps_data(&file)?,
             };
             for fp in &geo.particles {
+                let m = fp.type_id as usize - 1;
+                if m >= n_particle_materials {
+                    return Err(Error::parse(
+                        &file,
+                        None,
+                        format!(
+                            "particle {}: type {} names no particle material (the scenario has {}: {})",
+                            fp.tag,
+                            fp.type_id,
+                            n_particle_materials,
+                            sc.particle_material_names().join(", ")
+                        ),
+                    ));
+                }
                 let id = particles.push(
                     fp.tag,
                     fp.pos,
                     fp.radius,
-                    fp.density.unwrap_or(layer_density(fp.layer)),
-                    fp.layer as u8,
+                    fp.density.unwrap_or(mats.materials[m].density_kg_m3),
+                    m as u8,
                 );
                 particles.fixed[id.idx()] = fp.fixed;
             }
@@ -631,7 +774,12 @@ pub fn build_system(sc: &Scenario, base: &Path) -> Result<Built> {
             WallShape::Box => TriMesh::cuboid(h),
             WallShape::Rectangle => TriMesh::rectangle(h.x, h.y),
         };
-        sys.add_wall(Wall::new(w.name.clone(), mesh, w.motion, 3));
+        sys.add_wall(Wall::new(
+            w.name.clone(),
+            mesh,
+            w.motion,
+            tool_material(&sys)?,
+        ));
     }
     // Time step: limits with the bonds present (or, for late formation, as they will form).
     let limits = if sys.formation.is_some() {
@@ -739,5 +887,84 @@ pub(crate) mod doc_tests {
         check(scenario, "OutputConfig", &OutputConfig::default(), 2);
         check(scenario, "BondsConfig", &BondsConfig::default(), 3);
         check(scenario, "ClampConfig", &ClampConfig::default(), 1);
+    }
+}
+
+#[cfg(test)]
+mod material_tests {
+    use super::*;
+
+    /// Materials and bond classes come from the scenario: a further particle material read as
+    /// type 4 from a geometry file, a class of its own for EL1–EL1 bonds and for bonds between
+    /// the new material and IP, and the walls made of the `tool` material found by name.
+    #[test]
+    fn materials_and_bond_classes_from_the_scenario() {
+        let dir = tempfile::tempdir().unwrap();
+        // Four spheres in a row, 0.5 mm apart: types 1, 1, 3, 4.
+        std::fs::write(
+            dir.path().join("p.txt"),
+            "id type x y z radius\n1 1 0 0 0 2.5e-4\n2 1 5e-4 0 0 2.5e-4\n3 3 1e-3 0 0 2.5e-4\n4 4 1.5e-3 0 0 2.5e-4\n",
+        )
+        .unwrap();
+        let text = r#"
+[geometry]
+file = "p.txt"
+format = "table"
+
+[materials.other.fine]
+youngs_modulus_pa = 5.0e7
+
+[[bonds.pairs]]
+materials = ["el1", "el1"]
+params = { normal_strength_pa = 3.0e6 }
+
+[[bonds.pairs]]
+materials = ["fine", "ip"]
+params = { shear_strength_pa = 2.0e5 }
+
+[[walls]]
+name = "floor"
+shape = "rectangle"
+half_extents_m = [1.0e-2, 1.0e-2, 0.0]
+motion = { position_m = [0.0, 0.0, -3.0e-4] }
+"#;
+        let sc = Scenario::parse(Path::new("m.toml"), text).unwrap();
+        let built = build_system(&sc, dir.path()).unwrap();
+        let sys = &built.system;
+        let m = &sys.materials;
+        assert_eq!(m.names, ["el1", "el2", "ip", "fine", "tool"]);
+        assert_eq!(m.body, [false, false, false, false, true]);
+        assert_eq!(
+            m.bond_names,
+            ["el_el", "el_ip", "ip_ip", "el1_el1", "fine_ip"]
+        );
+        assert_eq!(sys.particles.material, [0, 0, 2, 3]);
+        assert_eq!(m.materials[3].youngs_modulus_pa, 5.0e7);
+        assert_eq!(sys.walls[0].material, 4);
+        // The chain's three bonds: el1–el1 (class 3), el1–ip (el_ip, 1), ip–fine (class 4).
+        let classes: Vec<u32> = sys.bonds.links.iter().map(|l| l.class).collect();
+        assert_eq!(classes, [3, 1, 4]);
+        assert_eq!(m.bonds[3].normal_strength_pa, 3.0e6);
+        assert_eq!(m.bonds[4].shear_strength_pa, 2.0e5);
+        // A type beyond the particle materials names the file and the materials.
+        std::fs::write(
+            dir.path().join("p.txt"),
+            "id type x y z radius\n1 1 0 0 0 2.5e-4\n2 6 5e-4 0 0 2.5e-4\n",
+        )
+        .unwrap();
+        let e = build_system(&sc, dir.path()).unwrap_err().to_string();
+        assert!(
+            e.contains("p.txt") && e.contains("type 6") && e.contains("el1, el2, ip, fine"),
+            "{e}"
+        );
+        // A pair naming an unknown material is refused at parse time, naming the key.
+        let bad = text.replace("[\"fine\", \"ip\"]", "[\"fine\", \"xylem\"]");
+        let e = Scenario::parse(Path::new("m.toml"), &bad)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("bonds.pairs[1].materials") && e.contains("xylem"),
+            "{e}"
+        );
     }
 }

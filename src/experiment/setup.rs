@@ -40,7 +40,7 @@ pub fn prepare(sc: &Scenario, base: &Path) -> Result<Prepared> {
     let built = build_system(sc, base)?;
     let mut system = built.system;
     let test = match (&sc.shear, &sc.tool) {
-        (Some(cfg), _) => Test::Shear(add_shear_fixture(&mut system, &sc.stalk, cfg)),
+        (Some(cfg), _) => Test::Shear(add_shear_fixture(&mut system, &sc.stalk, cfg)?),
         (None, Some(_)) => Test::Cut(add_cut_fixture(&mut system, sc, base)?),
         (None, None) => Test::Free {
             end_time_s: sc.simulation.end_time_s,

@@ -16,15 +16,12 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::driver::{drive, Control, Protocol, RunOptions, RunStats, Schedule};
-use super::scenario::{Scenario, ShearConfig};
+use super::scenario::{tool_material, Scenario, ShearConfig};
 use super::setup::{prepare, Prepared, Test};
 use crate::error::{Error, Result};
 use crate::sim::{broken_bonds_table, names};
 use crate::sim::{Reaction, RigidMotion, StalkSpec, System, TriMesh, Vec3, Wall, WallId};
 use crate::table::{fmt_f64, Table};
-
-/// Material index of the tools in the scenario's material table.
-pub const TOOL_MATERIAL: u8 = 3;
 
 /// The shear fixture in a system.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,7 +50,12 @@ pub struct ShearFixture {
 const HOLE_SEGMENTS: usize = 48;
 
 /// Adds the blade and the two supports around a stalk built by `stalk`.
-pub fn add_shear_fixture(sys: &mut System, stalk: &StalkSpec, cfg: &ShearConfig) -> ShearFixture {
+pub fn add_shear_fixture(
+    sys: &mut System,
+    stalk: &StalkSpec,
+    cfg: &ShearConfig,
+) -> Result<ShearFixture> {
+    let steel = tool_material(sys)?;
     let r = 0.5 * stalk.diameter_m;
     let len = stalk.length_m;
     let zb = cfg.blade_z_m.unwrap_or(0.5 * len);
@@ -72,7 +74,7 @@ pub fn add_shear_fixture(sys: &mut System, stalk: &StalkSpec, cfg: &ShearConfig)
             velocity_m_s: [cfg.blade_speed_m_s, 0.0, 0.0],
             ..RigidMotion::default()
         },
-        TOOL_MATERIAL,
+        steel,
     );
     let slot = ht + cfg.clearance_m;
     let overhang = 1.0e-3;
@@ -81,13 +83,13 @@ pub fn add_shear_fixture(sys: &mut System, stalk: &StalkSpec, cfg: &ShearConfig)
             name,
             ring(0.5 * (z1 - z0)),
             RigidMotion::fixed_at([0.0, 0.0, 0.5 * (z0 + z1)]),
-            TOOL_MATERIAL,
+            steel,
         )
     };
     let blade = sys.add_wall(blade);
     let s0 = sys.add_wall(support("support_min", -overhang, zb - slot));
     let s1 = sys.add_wall(support("support_max", zb + slot, len + overhang));
-    ShearFixture {
+    Ok(ShearFixture {
         blade,
         supports: [s0, s1],
         direction: Vec3::new(1.0, 0.0, 0.0),
@@ -97,7 +99,7 @@ pub fn add_shear_fixture(sys: &mut System, stalk: &StalkSpec, cfg: &ShearConfig)
         stop_after_peak_m: cfg.stop_after_peak_m,
         start_gap_m: cfg.hole_clearance_m,
         peak_window_m: cfg.peak_window_m,
-    }
+    })
 }
 
 /// The force–displacement protocol: the shear test when it has a fixture, a free run (fixed

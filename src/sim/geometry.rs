@@ -2,13 +2,13 @@
 //! a whitespace table (`id type x y z radius [fixed]` with a header line, `#` comments; an
 //! optional bond table `id1 id2`), or a LAMMPS data file with `atom_style hybrid sphere bond`
 //! (Atoms lines `id type x y z diameter density molecule`, a `Bonds` section `id type a1 a2`;
-//! LAMMPS `read_data` documentation). Units are SI. Types are layers: 1 EL1, 2 EL2, 3 IP.
+//! LAMMPS `read_data` documentation). Units are SI. Types are particle materials: 1 EL1, 2 EL2, 3 IP, then the scenario's further
+//! materials.
 
 use std::collections::HashMap;
 use std::path::Path;
 
 use super::neighbour::pairs_within;
-use super::particles::Layer;
 use super::vec3::Vec3;
 use crate::error::{Error, Result};
 
@@ -17,8 +17,9 @@ use crate::error::{Error, Result};
 pub struct FileParticle {
     /// The file's id.
     pub tag: u64,
-    /// Layer (from the type).
-    pub layer: Layer,
+    /// The file's particle type (≥ 1): the scenario's particle material type − 1 (1 EL1,
+    /// 2 EL2, 3 IP, then further materials).
+    pub type_id: u32,
     /// Centre, m.
     pub pos: Vec3,
     /// Radius, m.
@@ -87,20 +88,14 @@ pub fn read_table(path: &Path, bonds: Option<&Path>) -> Result<FileGeometry> {
         }
         let g = |c: &str| f[cols[c]];
         let t: i64 = num(path, line, "type", g("type"))?;
-        let layer = Layer::from_type(t).ok_or_else(|| {
-            Error::parse(
-                path,
-                Some(line),
-                format!("type {t}: must be 1 (EL1), 2 (EL2) or 3 (IP)"),
-            )
-        })?;
+        let type_id = type_of(path, line, t)?;
         let fixed = match cols.get("fixed") {
             Some(&k) => num::<i64>(path, line, "fixed", f[k])? != 0,
             None => false,
         };
         particles.push(FileParticle {
             tag: num(path, line, "id", g("id"))?,
-            layer,
+            type_id,
             pos: Vec3::new(
                 num(path, line, "x", g("x"))?,
                 num(path, line, "y", g("y"))?,
@@ -234,13 +229,7 @@ pub fn read_lammps_data(path: &Path) -> Result<FileGeometry> {
                         return Err(Error::parse(path, Some(line), format!("{} fields; hybrid sphere bond needs id type x y z diameter density molecule", f.len())));
                     }
                     let t: i64 = num(path, line, "type", f[1])?;
-                    let layer = Layer::from_type(t).ok_or_else(|| {
-                        Error::parse(
-                            path,
-                            Some(line),
-                            format!("atom type {t}: must be 1 (EL1), 2 (EL2) or 3 (IP)"),
-                        )
-                    })?;
+                    let type_id = type_of(path, line, t)?;
                     let d: f64 = num(path, line, "diameter", f[5])?;
                     let rho: f64 = num(path, line, "density", f[6])?;
                     if rho.is_nan() || rho <= 0.0 {
@@ -252,7 +241,7 @@ pub fn read_lammps_data(path: &Path) -> Result<FileGeometry> {
                     }
                     particles.push(FileParticle {
                         tag: num(path, line, "id", f[0])?,
-                        layer,
+                        type_id,
                         pos: Vec3::new(
                             num(path, line, "x", f[2])?,
                             num(path, line, "y", f[3])?,
@@ -391,4 +380,19 @@ fn validate(path: &Path, g: &FileGeometry) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// A particle type read from a file: a positive integer (1 EL1, 2 EL2, 3 IP, then further
+/// materials of the scenario).
+fn type_of(path: &Path, line: usize, t: i64) -> Result<u32> {
+    u32::try_from(t)
+        .ok()
+        .filter(|&t| (1..=256).contains(&t))
+        .ok_or_else(|| {
+            Error::parse(
+                path,
+                Some(line),
+                format!("type {t}: must be 1 (EL1), 2 (EL2), 3 (IP) or a further material's type, at most 256"),
+            )
+        })
 }

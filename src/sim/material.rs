@@ -160,16 +160,6 @@ impl BondClass {
             _ => BondClass::ElIp,
         }
     }
-    /// The class of a bond between two material indices (0..3 are the layers; anything else
-    /// counts as parenchyma).
-    pub fn of_materials(a: u8, b: u8) -> BondClass {
-        let l = |m: u8| match m {
-            0 => Layer::El1,
-            1 => Layer::El2,
-            _ => Layer::Ip,
-        };
-        BondClass::of(l(a), l(b))
-    }
     /// LAMMPS bond type (1-based).
     pub fn type_id(self) -> u32 {
         self as u32 + 1
@@ -199,35 +189,144 @@ pub struct PairConstants {
     pub rolling_friction: f64,
 }
 
-/// All materials in index order (the three layers first, then tools) and their pair constants.
+/// A material of a [`MaterialTable`]: its name, properties and whether it is a body's (a wall,
+/// tool or support: a pair with a body material takes the body's restitution and friction).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MaterialEntry {
+    /// Name (`el1`, `steel`, …), for messages and look-ups.
+    pub name: String,
+    /// Properties.
+    pub material: Material,
+    /// A body's material (walls, tools), not a particle's.
+    pub body: bool,
+}
+
+/// A bond class: the parameters of the bonds between the particles of one or more material
+/// pairs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BondClassEntry {
+    /// Name (`el_el`, `el1_el2`, …); the LAMMPS bond type is the class index + 1.
+    pub name: String,
+    /// Parameters.
+    pub params: BondParams,
+}
+
+/// All materials in index order and their pair constants, and the bond classes with the class
+/// of each material pair. Any number of materials and classes; [`MaterialTable::new`] makes the
+/// study's layout (the three layers, then the tools' bodies).
 #[derive(Debug, Clone)]
 pub struct MaterialTable {
     /// Materials; index = `Particles::material` / `Wall::material`.
     pub materials: Vec<Material>,
-    /// Bond parameters per [`BondClass`].
-    pub bonds: [BondParams; 3],
+    /// Their names.
+    pub names: Vec<String>,
+    /// Which materials are bodies' (walls, tools).
+    pub body: Vec<bool>,
+    /// Bond parameters per class (index = `BondLink::class`).
+    pub bonds: Vec<BondParams>,
+    /// Class names.
+    pub bond_names: Vec<String>,
+    class_of: Vec<u32>,
     n: usize,
     pairs: Vec<PairConstants>,
 }
 
 impl MaterialTable {
-    /// Builds the table; restitution and friction of a pair are those of the second material
-    /// when it is a tool (index ≥ 3), else the mean (restitution) and minimum (friction).
+    /// The study's layout: materials 0, 1, 2 are the layers EL1, EL2, IP and every further
+    /// material a body's (a tool); bonds in [`BondClass`] order, the class following the layers
+    /// (EL–EL, EL–IP, IP–IP; a body's material counts as IP).
     pub fn new(materials: Vec<Material>, bonds: [BondParams; 3]) -> Self {
+        let layer = |m: usize| match m {
+            0 => Layer::El1,
+            1 => Layer::El2,
+            _ => Layer::Ip,
+        };
+        let names = ["el1", "el2", "ip"];
         let n = materials.len();
+        let entries = materials
+            .into_iter()
+            .enumerate()
+            .map(|(k, m)| MaterialEntry {
+                name: match k {
+                    0..=2 => names[k].to_string(),
+                    3 => "tool".to_string(),
+                    _ => format!("tool{}", k - 2),
+                },
+                material: m,
+                body: k >= 3,
+            })
+            .collect();
+        let classes = [BondClass::ElEl, BondClass::ElIp, BondClass::IpIp]
+            .iter()
+            .zip(bonds)
+            .map(|(c, params)| BondClassEntry {
+                name: c.key().to_string(),
+                params,
+            })
+            .collect();
+        let mut class_of = vec![0u32; n * n];
+        for a in 0..n {
+            for b in 0..n {
+                class_of[a * n + b] = BondClass::of(layer(a), layer(b)) as u32;
+            }
+        }
+        MaterialTable::with_classes(entries, classes, class_of)
+            .expect("the study's layout is consistent")
+    }
+
+    /// Any materials and bond classes; `class_of[a·n + b]` is the class of a bond between
+    /// materials `a` and `b` (n materials, symmetric). Errors when it is not n×n, not symmetric
+    /// or names a class that does not exist, or when there are more than 256 materials.
+    pub fn with_classes(
+        materials: Vec<MaterialEntry>,
+        classes: Vec<BondClassEntry>,
+        class_of: Vec<u32>,
+    ) -> Result<Self> {
+        let n = materials.len();
+        if n > 256 {
+            return Err(Error::param(
+                "materials",
+                format!("{n} materials: at most 256"),
+            ));
+        }
+        if class_of.len() != n * n {
+            return Err(Error::param(
+                "bonds",
+                format!(
+                    "the class table has {} cells for {n} materials",
+                    class_of.len()
+                ),
+            ));
+        }
+        for a in 0..n {
+            for b in 0..n {
+                let c = class_of[a * n + b];
+                if c != class_of[b * n + a] || (c as usize) >= classes.len().max(1) {
+                    return Err(Error::param(
+                        "bonds",
+                        format!(
+                            "the class of {}–{} bonds is not one of the {} classes or not symmetric",
+                            materials[a].name,
+                            materials[b].name,
+                            classes.len()
+                        ),
+                    ));
+                }
+            }
+        }
         let mut pairs = vec![PairConstants::default(); n * n];
         for a in 0..n {
             for b in 0..n {
-                let (ma, mb) = (&materials[a], &materials[b]);
+                let (ma, mb) = (&materials[a].material, &materials[b].material);
                 let inv_e = (1.0 - ma.poisson_ratio.powi(2)) / ma.youngs_modulus_pa
                     + (1.0 - mb.poisson_ratio.powi(2)) / mb.youngs_modulus_pa;
                 let inv_g = 2.0 * (2.0 - ma.poisson_ratio) * (1.0 + ma.poisson_ratio)
                     / ma.youngs_modulus_pa
                     + 2.0 * (2.0 - mb.poisson_ratio) * (1.0 + mb.poisson_ratio)
                         / mb.youngs_modulus_pa;
-                let tool = a >= 3 || b >= 3;
-                let t = if b >= 3 { mb } else { ma };
-                let (e, mu, mur) = if tool {
+                let body = materials[a].body || materials[b].body;
+                let t = if materials[b].body { mb } else { ma };
+                let (e, mu, mur) = if body {
                     (t.restitution, t.friction, t.rolling_friction)
                 } else {
                     (
@@ -245,23 +344,38 @@ impl MaterialTable {
                 };
             }
         }
-        // A tool pair is symmetric: use the tool's values in both orders.
+        // A body pair is symmetric: use the body's values in both orders.
         for a in 0..n {
             for b in 0..n {
-                if a >= 3 && b < 3 {
+                if materials[a].body && !materials[b].body {
                     pairs[a * n + b] = pairs[b * n + a];
                 }
             }
         }
-        MaterialTable {
-            materials,
-            bonds,
+        Ok(MaterialTable {
+            names: materials.iter().map(|m| m.name.clone()).collect(),
+            body: materials.iter().map(|m| m.body).collect(),
+            materials: materials.into_iter().map(|m| m.material).collect(),
+            bond_names: classes.iter().map(|c| c.name.clone()).collect(),
+            bonds: classes.into_iter().map(|c| c.params).collect(),
+            class_of,
             n,
             pairs,
-        }
+        })
     }
 
-    /// The contact constants of materials `a` and `b`.
+    /// The index of the material named `name`.
+    pub fn index(&self, name: &str) -> Option<u8> {
+        self.names.iter().position(|n| n == name).map(|k| k as u8)
+    }
+
+    /// The bond class of a bond between materials `a` and `b`.
+    #[inline]
+    pub fn bond_class(&self, a: u8, b: u8) -> u32 {
+        self.class_of[a as usize * self.n + b as usize]
+    }
+
+    /// The contact constants of a pair of materials.
     #[inline(always)]
     pub fn pair(&self, a: u8, b: u8) -> &PairConstants {
         &self.pairs[a as usize * self.n + b as usize]

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::bond::{bond_energy, section, BondLink, Bonds, BreakCriterion, BrokenBond};
 use super::contact::{contact_energy, ContactLaw};
 use super::ids::{BondId, ParticleId, WallId};
-use super::material::{BondClass, MaterialTable};
+use super::material::MaterialTable;
 use super::neighbour::{pairs_within, PairList};
 use super::particles::Particles;
 use super::vec3::Vec3;
@@ -162,7 +162,7 @@ impl System {
     pub fn add_bond(&mut self, a: ParticleId, b: ParticleId, radius_multiplier: f64) -> BondId {
         let p = &self.particles;
         let (ia, ib) = (a.idx(), b.idx());
-        let class = BondClass::of_materials(p.material[ia], p.material[ib]) as u8;
+        let class = self.materials.bond_class(p.material[ia], p.material[ib]);
         let r = radius_multiplier * p.radius[ia].min(p.radius[ib]);
         let d = p.pos[ib] - p.pos[ia];
         let n = d.norm();
@@ -175,7 +175,7 @@ impl System {
         let link = BondLink::new(
             a.0,
             b.0,
-            class as u32,
+            class,
             r,
             &self.materials.bonds[class as usize],
             [p.mass[ia], p.mass[ib]],

@@ -10,8 +10,8 @@ use super::kinematics::{
 };
 use super::tool::ToolConfig;
 use crate::error::{Error, Result};
+use crate::experiment::scenario::tool_material;
 use crate::experiment::scenario::Scenario;
-use crate::experiment::shear::TOOL_MATERIAL;
 use crate::sim::{System, Wall, WallId};
 
 /// The stalk as the cut sees it: a cylinder along Z.
@@ -169,7 +169,8 @@ pub fn add_cut_fixture(sys: &mut System, sc: &Scenario, base: &Path) -> Result<C
         .swept_s
         .map_or(cfg.max_time_s, |s| s + cfg.residual_s)
         .min(cfg.max_time_s);
-    let id = sys.add_wall(Wall::new("tool", tool.mesh, kin.motion(), TOOL_MATERIAL));
+    let steel = tool_material(sys)?;
+    let id = sys.add_wall(Wall::new("tool", tool.mesh, kin.motion(), steel));
     Ok(CutFixture {
         tool: id,
         kind: tool.kind,
