@@ -8,6 +8,8 @@
 #![deny(missing_docs)]
 
 pub mod batch;
+#[cfg(test)]
+mod doc_defaults;
 pub mod error;
 pub mod experiment;
 pub mod manifest;

@@ -408,3 +408,32 @@ fn save_png(path: &Path, img: &image::RgbImage) -> anyhow::Result<()> {
     write_atomic(path, buf.get_ref())?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Wrap {
+        #[command(flatten)]
+        r: RenderArgs,
+    }
+
+    /// Every flag left at its clap default gives the library's `BatchParams::default()`.
+    #[test]
+    fn flag_defaults_are_the_library_defaults() {
+        let w = Wrap::try_parse_from(["x", "in.dump"]).unwrap();
+        let cfg = resolve(w.r).unwrap();
+        let (got, want) = (cfg.batch, BatchParams::default());
+        assert_eq!(got.axis, want.axis);
+        assert_eq!(got.ends, want.ends);
+        assert_eq!(got.fragment, want.fragment);
+        assert_eq!(got.view, want.view);
+        assert_eq!(got.azimuths_deg, want.azimuths_deg);
+        assert_eq!(got.look, want.look);
+        assert_eq!(got.seed, want.seed);
+        assert_eq!(got.plate, want.plate);
+        assert_eq!(got.section, want.section);
+    }
+}

@@ -86,7 +86,7 @@ pub struct BondLink {
 /// Stiffnesses of one bond: (k̄n·A, k̄s·A, k̄s·J, k̄n·I) in N/m and N m/rad.
 #[inline(always)]
 pub fn bond_stiffness(radius: f64, p: &BondParams) -> (f64, f64, f64, f64) {
-    let (a, ib, jb) = section(radius);
+    let (a, ib, jb) = bond_section(radius);
     (
         p.normal_stiffness_n_m3 * a,
         p.shear_stiffness_n_m3 * a,
@@ -187,7 +187,7 @@ impl Bonds {
 
 /// Section properties of a bond of radius `r`: (A, I, J).
 #[inline(always)]
-pub fn section(r: f64) -> (f64, f64, f64) {
+pub fn bond_section(r: f64) -> (f64, f64, f64) {
     let r2 = r * r;
     let a = std::f64::consts::PI * r2;
     let i = a * r2 / 4.0;
@@ -316,7 +316,7 @@ pub fn bond_update(
 
 /// Elastic energy stored in an intact bond, J.
 pub fn bond_energy(radius: f64, p: &BondParams, fn_: f64, fs: Vec3, mt: f64, mb: Vec3) -> f64 {
-    let (a, i_b, j_b) = section(radius);
+    let (a, i_b, j_b) = bond_section(radius);
     let (kn, ks) = (p.normal_stiffness_n_m3, p.shear_stiffness_n_m3);
     fn_ * fn_ / (2.0 * kn * a)
         + fs.norm2() / (2.0 * ks * a)
@@ -330,7 +330,7 @@ mod tests {
 
     #[test]
     fn section_properties() {
-        let (a, i, j) = section(2.0);
+        let (a, i, j) = bond_section(2.0);
         assert!((a - 4.0 * std::f64::consts::PI).abs() < 1e-12);
         assert!((i - 4.0 * std::f64::consts::PI).abs() < 1e-12); // π·16/4
         assert!((j - 8.0 * std::f64::consts::PI).abs() < 1e-12); // π·16/2
@@ -350,7 +350,7 @@ mod tests {
             r: [2.5e-4; 2],
         };
         let out = bond_update(&e, &link, &p, BreakCriterion::Stress, false, 1e-6, st);
-        let (a, _, _) = section(2.5e-4);
+        let (a, _, _) = bond_section(2.5e-4);
         let expect = p.normal_stiffness_n_m3 * a * 1e-3 * 1e-6;
         assert!((b.state[0].normal_force - expect).abs() < 1e-15);
         // Tension pulls i towards j (+x).

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::bond::{bond_energy, section, BondLink, Bonds, BreakCriterion, BrokenBond};
+use super::bond::{bond_energy, bond_section, BondLink, Bonds, BreakCriterion, BrokenBond};
 use super::contact::{contact_energy, ContactLaw};
 use super::ids::{BondId, ParticleId, WallId};
 use super::material::MaterialTable;
@@ -222,7 +222,7 @@ impl System {
 
     /// Bond cross-section area of bond `b`, m².
     pub fn bond_area(&self, b: BondId) -> f64 {
-        section(self.bonds.links[b.idx()].radius).0
+        bond_section(self.bonds.links[b.idx()].radius).0
     }
 
     /// The link of bond `b`.

@@ -180,11 +180,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn documented_defaults_match_default() {
-        let src = include_str!("config.rs");
-        use crate::experiment::scenario::doc_tests::check;
-        check(src, "CutConfig", &CutConfig::default(), 6);
-        check(src, "FaceConfig", &FaceConfig::default(), 2);
+    fn default_face_config_is_valid() {
         FaceConfig::default()
             .batch_params(section::Params::default())
             .unwrap();

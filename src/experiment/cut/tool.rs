@@ -964,12 +964,4 @@ mod tests {
             .to_string()
             .contains("not an STL"));
     }
-
-    #[test]
-    fn documented_defaults_match_default() {
-        let src = include_str!("tool.rs");
-        use crate::experiment::scenario::doc_tests::check;
-        check(src, "ModularTool", &ModularTool::default(), 14);
-        check(src, "DiscTool", &DiscTool::default(), 6);
-    }
 }
