@@ -44,6 +44,10 @@ pub struct SimulateArgs {
     /// Re-run finished runs of a sweep instead of skipping them.
     #[arg(long)]
     no_resume: bool,
+    /// Run even when the estimate asks for confirmation (over 10⁹ steps, or more threads
+    /// than the machine has cores).
+    #[arg(long)]
+    yes: bool,
     /// The section pipeline's parameters for scoring the cut faces: the same flags, defaults
     /// and meaning as `score`.
     #[command(flatten)]
@@ -72,6 +76,9 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
     let config = a.config[0].clone();
     let sf = ScenarioFile::load(&config)?;
     let threads = a.threads.unwrap_or(sf.scenario.simulation.threads);
+    let est = experiment::preflight(&sf.scenario, &sf.base_dir(), threads, a.yes)
+        .with_context(|| format!("{}", config.display()))?;
+    eprintln!("{}: {est}", config.display());
     if sf.scenario.tool.is_some() {
         if a.speed_check {
             bail!(
@@ -291,6 +298,23 @@ fn sweep(a: &SimulateArgs, axes: &[SweepAxis], section: Params) -> anyhow::Resul
     let threads = a.threads.unwrap_or(1);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let jobs = a.jobs.unwrap_or((cores / threads).max(1));
+    let mut total_s = 0.0;
+    for c in &cases {
+        let base = c
+            .config
+            .parent()
+            .map(std::path::Path::to_path_buf)
+            .unwrap_or_default();
+        let est = experiment::preflight(&c.scenario, &base, threads * jobs.min(cases.len()), a.yes)
+            .with_context(|| format!("sweep run {}", c.name))?;
+        total_s += est.wall_s;
+    }
+    eprintln!(
+        "sweep estimate: {} run(s), about {:.0} s of run time in all at {} thread(s) per run",
+        cases.len(),
+        total_s,
+        threads
+    );
     eprintln!(
         "sweep: {} run(s) of {} scenario file(s), {} at a time, {} thread(s) each; outputs in {}",
         cases.len(),

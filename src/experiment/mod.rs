@@ -28,7 +28,10 @@ pub use scenario::{
     ContactLawKind, GeometryConfig, GeometryFormat, MaterialsConfig, OutputConfig, Scenario,
     ScenarioFile, ShearConfig, SimulationConfig, WallConfig, WallShape, TOOL_MATERIAL_NAME,
 };
-pub use setup::{prepare, Prepared, Test};
+pub use setup::{
+    check_runnable, preflight, prepare, Estimate, Prepared, Test, MAX_STEPS_UNCONFIRMED,
+    PARTICLE_STEPS_PER_THREAD_S,
+};
 pub use shear::{
     add_shear_fixture, force_table, run, speed_check, write_results, ForceSample, ForceTest,
     RunResult, ShearFixture, SpeedCheck,

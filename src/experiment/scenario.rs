@@ -416,6 +416,22 @@ impl Scenario {
             Error::Param { key, msg } => Error::parse(path, None, format!("`{key}`: {msg}")),
             other => other,
         })?;
+        // A scenario with no test, no walls and no stated end time measures nothing: an empty
+        // file would otherwise run a default stalk in empty space and report `completed`.
+        if s.shear.is_none() && s.tool.is_none() && s.walls.is_empty() {
+            let value: toml::Value = toml::from_str(text).unwrap_or(toml::Value::Integer(0));
+            let end_given = value
+                .get("simulation")
+                .and_then(|v| v.get("end_time_s"))
+                .is_some();
+            if !end_given {
+                return Err(Error::parse(
+                    path,
+                    None,
+                    "nothing to run: no test (`[shear]` or `[tool]`), no `[[walls]]` and no `[simulation] end_time_s` for a free run",
+                ));
+            }
+        }
         Ok(s)
     }
 
