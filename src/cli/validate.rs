@@ -3,7 +3,8 @@
 use anyhow::{bail, Context};
 use clap::Args;
 use cutface::model::{load_effects_file, ModelSpec};
-use cutface::validate::{history, save_plots, validate, Dataset, NoiseSpec, Options, Roles};
+use cutface::plot::save_plots;
+use cutface::validate::{history, validate, Dataset, NoiseSpec, Options, Roles};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -112,6 +113,36 @@ fn check(a: &ValidateArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The flag of a library parameter key (the library names its own keys, `folds`, `alpha`,
+/// `with: NAME`; the user typed flags).
+fn flag_of(key: &str) -> Option<String> {
+    let (head, tail) = key.split_once(": ").unwrap_or((key, ""));
+    let flag = match head {
+        "folds" => "--folds",
+        "alpha" => "--level",
+        "with" => "--with",
+        "observables" => "--observable",
+        "candidates" => "--candidate",
+        _ => return None,
+    };
+    Some(if tail.is_empty() {
+        flag.to_string()
+    } else {
+        format!("{flag} {tail}")
+    })
+}
+
+/// A library error with its parameter key replaced by the CLI flag that sets it.
+fn as_flags(e: cutface::Error) -> cutface::Error {
+    match e {
+        cutface::Error::Param { key, msg } => match flag_of(&key) {
+            Some(flag) => cutface::Error::Param { key: flag, msg },
+            None => cutface::Error::Param { key, msg },
+        },
+        other => other,
+    }
+}
+
 /// Phase 2: resolve files into the library configuration.
 fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options)> {
     let measured = a.measured.as_ref().expect("required by clap");
@@ -130,7 +161,7 @@ fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options)> {
         spec.add_user_effects(load_effects_file(f)?)?;
     }
     for w in &a.with {
-        spec.effect(w)?;
+        spec.effect(w).map_err(as_flags)?;
     }
     let opts = Options {
         with: a.with.clone(),
@@ -171,7 +202,7 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<ExitCode> {
         }
         if !entries.is_empty() && !a.no_plots {
             let p = a.out.join(format!("history.{}", a.plot_format));
-            history::plot(&entries, &p)?;
+            cutface::plot::save_history_plot(&entries, &p)?;
             if !a.json {
                 println!("wrote {}", p.display());
             }
@@ -179,7 +210,9 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     let (data, spec, opts) = resolve(&a)?;
-    let mut run = validate(&data, &spec, &opts).context("validate")?;
+    let mut run = validate(&data, &spec, &opts)
+        .map_err(as_flags)
+        .context("validate")?;
     if !a.no_plots {
         for p in save_plots(&run, &a.out, &a.plot_format)? {
             run.report.plots.push(p.display().to_string());

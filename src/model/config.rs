@@ -19,9 +19,10 @@
 //! ```
 
 use super::analytic::{Analytic, AnalyticInputs, ToolInputs};
-use super::effect::{Effect, EffectKind, Mode};
+use super::effect::{builtin, Effect, EffectKind};
 use super::formula::Formula;
-use super::library::{builtin, builtin_names};
+use super::library::builtin_names;
+use super::mode::Mode;
 use super::table_model::TableModel;
 use super::{is_observable_name, Model, Param};
 use crate::error::{Error, Result};
@@ -294,7 +295,7 @@ impl ModelSpec {
         }
         builtin(name).ok_or_else(|| {
             Error::param(
-                "--with",
+                "with",
                 format!(
                     "unknown effect `{name}` (known: {})",
                     self.known_effects().join(", ")

@@ -2,19 +2,10 @@
 //! declared by the user as a formula.
 
 use super::formula::Formula;
-use super::library::Builtin;
+use super::library::{Builtin, ALL};
+use super::mode::Mode;
 use super::{glob_match, Model, Param, Vars};
 use crate::error::{Error, Result};
-
-/// How an effect's value combines with the observables it acts on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Mode {
-    /// `observable *= value`.
-    Factor,
-    /// `observable += value` (in the observable's unit).
-    Add,
-}
 
 /// Where an effect's value comes from.
 #[derive(Debug, Clone)]
@@ -189,6 +180,26 @@ impl Effect {
             n_outs: obs.len(),
         })
     }
+}
+
+/// The built-in effect `name`, if there is one.
+pub fn builtin(name: &str) -> Option<Effect> {
+    ALL.iter().find(|b| b.name() == name).map(|&b| Effect {
+        name: b.name().into(),
+        description: b.description().into(),
+        params: b.params(),
+        on: b.on(),
+        variables: b.variables().iter().map(|s| s.to_string()).collect(),
+        kind: EffectKind::Builtin(b),
+        source: "built-in".into(),
+    })
+}
+
+/// The whole built-in library.
+pub fn library() -> Vec<Effect> {
+    ALL.iter()
+        .map(|b| builtin(b.name()).expect("listed"))
+        .collect()
 }
 
 impl BoundEffect {

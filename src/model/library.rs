@@ -3,7 +3,7 @@
 //! Each is written so that its neutral parameter value (0) leaves the model unchanged, which
 //! makes "the model without the effect" the null hypothesis of the likelihood-ratio test.
 
-use super::effect::{Effect, EffectKind, Mode};
+use super::mode::Mode;
 use super::Param;
 
 /// A built-in effect's formula.
@@ -33,7 +33,8 @@ pub const DIAMETER_REF_MM: f64 = 8.0;
 /// Reference moisture of [`Builtin::MoistureSoftening`], % wet basis.
 pub const MOISTURE_REF_PCT: f64 = 85.0;
 
-const ALL: [Builtin; 6] = [
+/// Every built-in effect, in listing order.
+pub(super) const ALL: [Builtin; 6] = [
     Builtin::WedgeAngle,
     Builtin::RateStrengthening,
     Builtin::EdgeWear,
@@ -85,7 +86,8 @@ impl Builtin {
         }
     }
 
-    fn params(self) -> Vec<Param> {
+    /// Its parameters, each at its neutral value.
+    pub fn params(self) -> Vec<Param> {
         match self {
             Builtin::WedgeAngle => vec![Param::free(
                 "wedge_c",
@@ -138,7 +140,8 @@ impl Builtin {
         }
     }
 
-    fn on(self) -> Vec<String> {
+    /// The observables (patterns) it acts on.
+    pub fn on(self) -> Vec<String> {
         let v: &[&str] = match self {
             Builtin::WedgeAngle => &["peak_radial_n"],
             Builtin::Friction => &["peak_tangential_n"],
@@ -197,49 +200,26 @@ pub fn builtin_names() -> Vec<&'static str> {
     ALL.iter().map(|b| b.name()).collect()
 }
 
-/// The built-in effect `name`, if there is one.
-pub fn builtin(name: &str) -> Option<Effect> {
-    ALL.iter().find(|b| b.name() == name).map(|&b| Effect {
-        name: b.name().into(),
-        description: b.description().into(),
-        params: b.params(),
-        on: b.on(),
-        variables: b.variables().iter().map(|s| s.to_string()).collect(),
-        kind: EffectKind::Builtin(b),
-        source: "built-in".into(),
-    })
-}
-
-/// The whole built-in library.
-pub fn library() -> Vec<Effect> {
-    builtin_names()
-        .into_iter()
-        .map(|n| builtin(n).expect("listed"))
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn neutral_parameter_leaves_the_model_unchanged() {
-        for e in library() {
-            let EffectKind::Builtin(b) = e.kind else {
-                unreachable!()
-            };
-            let p: Vec<f64> = e.params.iter().map(|p| p.value).collect();
-            assert!(p.iter().all(|&v| v == 0.0), "{}", e.name);
+        for b in ALL {
+            let params = b.params();
+            let p: Vec<f64> = params.iter().map(|p| p.value).collect();
+            assert!(p.iter().all(|&v| v == 0.0), "{}", b.name());
             let x = vec![42.0; b.variables().len()];
             let v = b.value(&p, &x, &[7.0]);
             let neutral = match b.mode() {
                 Mode::Factor => 1.0,
                 Mode::Add => 0.0,
             };
-            assert_eq!(v, neutral, "{}", e.name);
-            assert!(e.params.iter().all(|p| p.lo <= p.value && p.value <= p.hi));
+            assert_eq!(v, neutral, "{}", b.name());
+            assert!(params.iter().all(|p| p.lo <= p.value && p.value <= p.hi));
         }
-        assert!(library().len() >= 6);
+        assert!(ALL.len() >= 6);
     }
 
     #[test]

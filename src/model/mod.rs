@@ -14,15 +14,17 @@ mod eval;
 mod formula;
 mod library;
 mod linearized;
+mod mode;
 mod table_model;
 
 pub use analytic::{Analytic, AnalyticInputs, ToolInputs};
 pub use config::{load_effects_file, parse_effects_toml, ModelFactory, ModelKind, ModelSpec};
-pub use effect::{BoundEffect, Effect, EffectKind, Mode};
+pub use effect::{builtin, library, BoundEffect, Effect, EffectKind};
 pub use eval::{BaseCache, Evaluator};
 pub use formula::{Formula, FUNCTIONS};
-pub use library::{builtin, builtin_names, library, Builtin};
+pub use library::{builtin_names, Builtin};
 pub use linearized::Linearized;
+pub use mode::Mode;
 pub use table_model::TableModel;
 
 use crate::error::Result;

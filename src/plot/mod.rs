@@ -1,8 +1,16 @@
 //! Figures as PNG or SVG with an embedded font (DejaVu Sans, Bitstream Vera licence), so no
 //! plot depends on system fonts or libraries at run time.
 //!
-//! A figure implements [`Figure`] once, generically over the plotters backend; [`save`] picks
-//! PNG or SVG from the file extension and writes the file atomically.
+//! A figure implements [`Chart`] once, generically over the plotters backend; [`save`] picks
+//! PNG or SVG from the file extension and writes the file atomically. The figures of the
+//! comparison ([`compare`]) and of the workbench ([`validate`]) live here too, so every plot
+//! shares one set of helpers and one error type.
+
+mod compare;
+mod validate;
+
+pub use compare::{path_for_metric, BoxPlot, RatesPlot, FIGURE_SIZE};
+pub use validate::{save_history_plot, save_plots, HistoryPlot};
 
 use crate::error::{Error, Result};
 use plotters::coord::Shift;
@@ -33,12 +41,41 @@ pub fn register_fonts() {
 }
 
 /// Something that can draw itself on any plotters backend.
+pub trait Chart {
+    /// Draws the figure on `area` (already filled white by [`save`]).
+    ///
+    /// # Errors
+    /// A drawing error ([`chart_err`]); [`save`] names the file in it.
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<()>;
+}
+
+/// Converts a plotters drawing error to the crate's error ([`save`] fills in the file).
+pub fn chart_err<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> Error {
+    Error::Plot {
+        path: std::path::PathBuf::new(),
+        msg: e.to_string(),
+    }
+}
+
+/// The older form of [`Chart`], whose drawing errors are bare strings. Kept only so that
+/// `src/sim/cut_plots.rs` compiles until it moves to [`Chart`] (every `Figure` is a `Chart`);
+/// new figures implement [`Chart`].
 pub trait Figure {
     /// Draws the figure on `area` (already filled white by [`save`]).
     fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String>;
 }
 
-/// Converts a plotters drawing error to a message.
+impl<T: Figure> Chart for T {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<()> {
+        Figure::draw(self, area).map_err(|msg| Error::Plot {
+            path: std::path::PathBuf::new(),
+            msg,
+        })
+    }
+}
+
+/// Converts a plotters drawing error to a message (for [`Figure`]; [`Chart`] uses
+/// [`chart_err`]).
 pub fn draw_err<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> String {
     e.to_string()
 }
@@ -73,11 +110,16 @@ impl Format {
 
 /// Draws `fig` at `width`×`height` pixels and writes it to `path` (PNG or SVG by extension),
 /// atomically.
-pub fn save(path: &Path, width: u32, height: u32, fig: &impl Figure) -> Result<()> {
+pub fn save(path: &Path, width: u32, height: u32, fig: &impl Chart) -> Result<()> {
     register_fonts();
     let perr = |msg: String| Error::Plot {
         path: path.to_path_buf(),
         msg,
+    };
+    // A figure's own drawing error carries no file; name it here.
+    let named = |e: Error| match e {
+        Error::Plot { msg, .. } => perr(msg),
+        other => other,
     };
     let bytes = match Format::from_path(path)? {
         Format::Png => {
@@ -86,7 +128,7 @@ pub fn save(path: &Path, width: u32, height: u32, fig: &impl Figure) -> Result<(
                 let root =
                     BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
                 root.fill(&WHITE).map_err(|e| perr(draw_err(e)))?;
-                fig.draw(&root).map_err(perr)?;
+                fig.draw(&root).map_err(named)?;
                 root.present().map_err(|e| perr(draw_err(e)))?;
             }
             let img = image::RgbImage::from_raw(width, height, buf).expect("buffer size");
@@ -100,7 +142,7 @@ pub fn save(path: &Path, width: u32, height: u32, fig: &impl Figure) -> Result<(
             {
                 let root = SVGBackend::with_string(&mut s, (width, height)).into_drawing_area();
                 root.fill(&WHITE).map_err(|e| perr(draw_err(e)))?;
-                fig.draw(&root).map_err(perr)?;
+                fig.draw(&root).map_err(named)?;
                 root.present().map_err(|e| perr(draw_err(e)))?;
             }
             s.into_bytes()
@@ -114,17 +156,17 @@ mod tests {
     use super::*;
 
     struct Line;
-    impl Figure for Line {
-        fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    impl Chart for Line {
+        fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<()> {
             let mut c = ChartBuilder::on(area)
                 .caption("test", (FONT, 20))
                 .x_label_area_size(30)
                 .y_label_area_size(30)
                 .build_cartesian_2d(0f64..1f64, 0f64..1f64)
-                .map_err(draw_err)?;
-            c.configure_mesh().draw().map_err(draw_err)?;
+                .map_err(chart_err)?;
+            c.configure_mesh().draw().map_err(chart_err)?;
             c.draw_series(LineSeries::new([(0.0, 0.0), (1.0, 1.0)], &BLUE))
-                .map_err(draw_err)?;
+                .map_err(chart_err)?;
             Ok(())
         }
     }

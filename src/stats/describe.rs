@@ -7,7 +7,7 @@ use serde::Serialize;
 
 /// Descriptive statistics of one group of values, in the unit of the metric.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Summary {
+pub struct Descriptives {
     /// Number of values.
     pub n: usize,
     /// Arithmetic mean.
@@ -67,7 +67,7 @@ pub fn sorted(x: &[f64]) -> Vec<f64> {
 
 /// Summarises `x` with a `level` (e.g. 0.95) confidence interval of the mean.
 /// Needs at least two values.
-pub fn summarize(x: &[f64], level: f64) -> Result<Summary> {
+pub fn summarize(x: &[f64], level: f64) -> Result<Descriptives> {
     if x.len() < 2 {
         return Err(Error::Stats(format!(
             "a summary needs at least 2 values, got {}",
@@ -82,7 +82,7 @@ pub fn summarize(x: &[f64], level: f64) -> Result<Summary> {
     let s = sorted(x);
     let q1 = quantile_sorted(&s, 0.25);
     let q3 = quantile_sorted(&s, 0.75);
-    Ok(Summary {
+    Ok(Descriptives {
         n,
         mean: m,
         sd,

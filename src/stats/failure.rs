@@ -7,7 +7,8 @@
 //! whose `status` is not `failed`. Rows with neither are not counted (they are reported as
 //! unlabelled).
 
-use super::compare::{CompareConfig, Grouping};
+use super::format::fmt_p;
+use super::grouping::{CompareConfig, Grouping};
 use super::holm::holm;
 use super::proportion::{agreement, fisher_exact, wilson_ci, Agreement, FisherExact};
 use crate::error::{Error, Result};
@@ -284,7 +285,7 @@ fn rate_notes(m: &ModeReport, alpha: f64, notes: &mut Vec<String>) {
             "{} {}, {} {}/{} vs {} {}/{} ({change})",
             m.mode.key, m.mode.name, c.group, a.count, a.n, c.reference, b.count, b.n
         );
-        let p = super::report::fmt_p(c.fisher.p);
+        let p = fmt_p(c.fisher.p);
         if c.fisher.p >= alpha {
             let mut s = format!("{head}: Fisher p = {p}; these counts cannot support a difference");
             if events < 10 {
@@ -299,7 +300,7 @@ fn rate_notes(m: &ModeReport, alpha: f64, notes: &mut Vec<String>) {
             notes.push(format!(
                 "{head}: Fisher p = {p}, but {} after the Holm correction over all modes and \
                  pairs; treat it as a hint, not a finding.",
-                super::report::fmt_p(c.fisher_p_holm)
+                fmt_p(c.fisher_p_holm)
             ));
         }
     }

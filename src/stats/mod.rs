@@ -1,6 +1,6 @@
 //! Statistics for comparing tool groups (issue 3): group summaries, two-sample tests, effect
 //! sizes, bootstrap intervals, multiple-test correction, failure-rate statistics, and the
-//! comparison report with its text, CSV, JSON and plots.
+//! comparison report with its text, CSV and JSON (its figures are in [`crate::plot`]).
 //!
 //! Every test matches its scipy.stats / statsmodels counterpart (see the README's
 //! "cross-checks"); distributions come from `statrs`.
@@ -24,10 +24,11 @@ mod compare;
 mod describe;
 pub mod dist;
 mod failure;
+mod format;
+mod grouping;
 mod hedges;
 mod holm;
 mod mann_whitney;
-mod plots;
 mod proportion;
 mod report;
 mod shapiro_wilk;
@@ -36,20 +37,20 @@ mod welch;
 pub use bootstrap::{bca, bootstrap_means, BootstrapCi, MeanBootstrap};
 pub use brown_forsythe::{brown_forsythe, FTest};
 pub use compare::{
-    compare, unit_of, CompareConfig, CompareReport, Comparison, GroupInfo, GroupSummary,
-    MetricReport, Outcome,
+    compare, unit_of, CompareReport, Comparison, GroupInfo, GroupSummary, MetricReport, Outcome,
 };
-pub use describe::{mean, quantile_sorted, summarize, variance, Summary};
+pub use describe::{mean, quantile_sorted, sorted, summarize, variance, Descriptives};
 pub use failure::{
     FailureMode, FailureReport, GroupRate, ModeReport, RateComparison, FAILURE_MODES,
 };
+pub use format::fmt_p;
+pub use grouping::CompareConfig;
 pub use hedges::{hedges_g, hedges_j, HedgesG};
 pub use holm::holm;
 pub use mann_whitney::{mann_whitney, MannWhitney, MwuMethod};
-pub use plots::{path_for_metric, BoxPlot, RatesPlot, FIGURE_SIZE};
 pub use proportion::{
     agreement, agreement_from_table, fisher_exact, wilson_ci, Agreement, FisherExact,
 };
-pub use report::{axis_label, fmt_p, metric_label, CSV_COLUMNS};
+pub use report::{axis_label, metric_label, CSV_COLUMNS};
 pub use shapiro_wilk::{shapiro_wilk, ShapiroWilk};
 pub use welch::{welch_t, WelchT};

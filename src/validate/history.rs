@@ -1,7 +1,6 @@
 //! The history of runs: one JSON object per line (time, model, effects, parameters, errors),
 //! appended by every run, printed and plotted by `cutface validate --history`.
 
-use super::plots::HistoryPlot;
 use super::report::{num, Report};
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -207,42 +206,6 @@ pub fn text(entries: &[HistoryEntry]) -> String {
         );
     }
     s
-}
-
-/// Plots the history (χ²/dof per run) to `path` (PNG or SVG).
-pub fn plot(entries: &[HistoryEntry], path: &Path) -> Result<()> {
-    let fig = HistoryPlot {
-        runs: entries
-            .iter()
-            .enumerate()
-            .map(|(i, e)| {
-                // Label each run by what changed since the one before.
-                let prev: &[String] = if i > 0 { &entries[i - 1].effects } else { &[] };
-                let added: Vec<&str> = e
-                    .effects
-                    .iter()
-                    .filter(|x| !prev.contains(x))
-                    .map(|x| x.as_str())
-                    .collect();
-                let removed: Vec<String> = prev
-                    .iter()
-                    .filter(|x| !e.effects.contains(x))
-                    .map(|x| format!("− {x}"))
-                    .collect();
-                let mut l: Vec<String> = added.iter().map(|a| format!("+ {a}")).collect();
-                l.extend(removed);
-                let l = if e.effects.is_empty() {
-                    "baseline".to_string()
-                } else if l.is_empty() {
-                    "(same effects)".into()
-                } else {
-                    l.join(", ")
-                };
-                (e.run, e.errors.chi2_dof, e.errors.rel_rmse, l)
-            })
-            .collect(),
-    };
-    crate::plot::save(path, 900, 520, &fig)
 }
 
 #[cfg(test)]

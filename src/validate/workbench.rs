@@ -219,10 +219,16 @@ fn error_stats(points: &[&Point], r: &[f64], pred: &[f64], no: usize, k: usize) 
 /// Runs the workbench on `data` with the model of `spec`.
 pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run> {
     if opts.folds < 2 {
-        return Err(Error::param("--folds", "needs at least 2 folds"));
+        return Err(Error::param(
+            "folds",
+            format!("needs at least 2 folds, got {}", opts.folds),
+        ));
     }
     if !(opts.alpha > 0.0 && opts.alpha < 1.0) {
-        return Err(Error::param("--level", "must lie in (0, 1)"));
+        return Err(Error::param(
+            "alpha",
+            format!("must lie in (0, 1), got {}", opts.alpha),
+        ));
     }
     let mut model = spec.build();
     let mut vars = data.vars.clone();
@@ -245,7 +251,7 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
     let in_model: Vec<Effect> = with.iter().map(|n| spec.effect(n)).collect::<Result<_>>()?;
     for e in &in_model {
         if let Some(why) = e.applicable(model, &vars) {
-            return Err(Error::param(format!("--with {}", e.name), why));
+            return Err(Error::param(format!("with: {}", e.name), why));
         }
     }
 
@@ -282,7 +288,7 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
             for o in list {
                 if !model.observables().contains(o) {
                     return Err(Error::param(
-                        "--observable",
+                        "observables",
                         format!(
                             "`{o}` is not predicted by the model (it predicts {})",
                             model.observables().join(", ")

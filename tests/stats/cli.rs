@@ -253,7 +253,7 @@ fn study_style_comparison_with_every_output() {
     // Plots: PNGs decode at the figure size with drawing on them; SVGs have text.
     for p in ["ra.png", "rates.png"] {
         let img = image::open(d.path().join(p)).unwrap().to_rgb8();
-        assert_eq!(img.dimensions(), cutface::stats::FIGURE_SIZE);
+        assert_eq!(img.dimensions(), cutface::plot::FIGURE_SIZE);
         let ink = img.pixels().filter(|p| p.0 != [255, 255, 255]).count();
         assert!(ink > 20_000, "{p}: only {ink} non-white pixels");
     }

@@ -1,10 +1,10 @@
 //! The workbench's figures: measured vs predicted (condition means ± SE), standardised
 //! residuals vs the top-ranked variables, and the error history.
 
-use super::report::CondObs;
-use super::workbench::Run;
+use super::{chart_err, save, Chart, FONT};
 use crate::error::Result;
-use crate::plot::{draw_err, save, Figure, FONT};
+use crate::validate::history::HistoryEntry;
+use crate::validate::{CondObs, ResidualPanel, Run};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -37,8 +37,8 @@ struct MeasuredVsPredicted<'a> {
     rows: &'a [CondObs],
 }
 
-impl Figure for MeasuredVsPredicted<'_> {
-    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+impl Chart for MeasuredVsPredicted<'_> {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<()> {
         let vals = self
             .rows
             .iter()
@@ -50,7 +50,7 @@ impl Figure for MeasuredVsPredicted<'_> {
             .x_label_area_size(40)
             .y_label_area_size(55)
             .build_cartesian_2d(lo..hi, lo..hi)
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         ch.configure_mesh()
             .x_desc("predicted (condition mean)")
             .y_desc("measured (condition mean ± SE)")
@@ -58,9 +58,9 @@ impl Figure for MeasuredVsPredicted<'_> {
             .label_style((FONT, 12))
             .axis_desc_style((FONT, 13))
             .draw()
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         ch.draw_series(LineSeries::new([(lo, lo), (hi, hi)], BLACK.mix(0.5)))
-            .map_err(draw_err)?
+            .map_err(chart_err)?
             .label("1:1")
             .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], BLACK.mix(0.5)));
         for (k, o) in self.observables.iter().enumerate() {
@@ -76,12 +76,12 @@ impl Figure for MeasuredVsPredicted<'_> {
                     5,
                 )
             }))
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
             ch.draw_series(
                 rows.iter()
                     .map(|c| Circle::new((c.predicted, c.mean), 3, col.filled())),
             )
-            .map_err(draw_err)?
+            .map_err(chart_err)?
             .label(o.as_str())
             .legend(move |(x, y)| Circle::new((x + 8, y), 4, col.filled()));
         }
@@ -91,18 +91,18 @@ impl Figure for MeasuredVsPredicted<'_> {
             .border_style(BLACK.mix(0.3))
             .label_font((FONT, 12))
             .draw()
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         Ok(())
     }
 }
 
 struct Residuals<'a> {
     observables: &'a [String],
-    panels: &'a [super::workbench::ResidualPanel],
+    panels: &'a [ResidualPanel],
 }
 
-impl Figure for Residuals<'_> {
-    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+impl Chart for Residuals<'_> {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<()> {
         let n = self.panels.len().max(1);
         let parts = area.split_evenly((1, n));
         for (pa, (var, pts, rels)) in parts.iter().zip(self.panels) {
@@ -114,7 +114,7 @@ impl Figure for Residuals<'_> {
                 .x_label_area_size(36)
                 .y_label_area_size(45)
                 .build_cartesian_2d(x0..x1, y0..y1)
-                .map_err(draw_err)?;
+                .map_err(chart_err)?;
             ch.configure_mesh()
                 .x_desc(var.as_str())
                 .y_desc("(y − ŷ)/σ")
@@ -122,15 +122,15 @@ impl Figure for Residuals<'_> {
                 .label_style((FONT, 11))
                 .axis_desc_style((FONT, 12))
                 .draw()
-                .map_err(draw_err)?;
+                .map_err(chart_err)?;
             ch.draw_series(LineSeries::new([(x0, 0.0), (x1, 0.0)], BLACK.mix(0.4)))
-                .map_err(draw_err)?;
+                .map_err(chart_err)?;
             for (k, o) in self.observables.iter().enumerate() {
                 let col = COLORS[k % COLORS.len()];
                 ch.draw_series(pts.iter().filter(|p| p.0 == k).map(|p| {
                     Circle::new((p.1, p.2.clamp(-12.0, 12.0)), 2, col.mix(0.45).filled())
                 }))
-                .map_err(draw_err)?
+                .map_err(chart_err)?
                 .label(o.as_str())
                 .legend(move |(x, y)| Circle::new((x + 8, y), 4, col.filled()));
                 if let Some(r) = rels.iter().find(|r| &r.observable == o) {
@@ -138,7 +138,7 @@ impl Figure for Residuals<'_> {
                         r.curve.iter().copied(),
                         col.stroke_width(2),
                     ))
-                    .map_err(draw_err)?;
+                    .map_err(chart_err)?;
                 }
             }
             ch.configure_series_labels()
@@ -147,7 +147,7 @@ impl Figure for Residuals<'_> {
                 .border_style(BLACK.mix(0.3))
                 .label_font((FONT, 11))
                 .draw()
-                .map_err(draw_err)?;
+                .map_err(chart_err)?;
         }
         Ok(())
     }
@@ -159,8 +159,8 @@ pub struct HistoryPlot {
     pub runs: Vec<(usize, f64, f64, String)>,
 }
 
-impl Figure for HistoryPlot {
-    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+impl Chart for HistoryPlot {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<()> {
         let n = self.runs.len().max(1) as f64;
         let c: Vec<f64> = self.runs.iter().map(|r| r.1.max(1e-3)).collect();
         let hi = c.iter().copied().fold(2.0, f64::max) * 1.6;
@@ -171,7 +171,7 @@ impl Figure for HistoryPlot {
             .x_label_area_size(40)
             .y_label_area_size(55)
             .build_cartesian_2d(0.5..n + 0.9, (lo..hi).log_scale())
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         ch.configure_mesh()
             .x_desc("run")
             .y_desc("χ²/dof")
@@ -181,21 +181,21 @@ impl Figure for HistoryPlot {
             .label_style((FONT, 12))
             .axis_desc_style((FONT, 13))
             .draw()
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         ch.draw_series(LineSeries::new(
             [(0.5, 1.0), (n + 0.9, 1.0)],
             BLACK.mix(0.4),
         ))
-        .map_err(draw_err)?;
+        .map_err(chart_err)?;
         let pts: Vec<(f64, f64)> = self
             .runs
             .iter()
             .map(|r| (r.0 as f64, r.1.max(1e-3)))
             .collect();
         ch.draw_series(LineSeries::new(pts.clone(), COLORS[0].stroke_width(2)))
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         ch.draw_series(pts.iter().map(|&p| Circle::new(p, 5, COLORS[0].filled())))
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         for (r, &(x, y)) in self.runs.iter().zip(&pts) {
             let label = format!("{}  ({:.1} %)", r.3, 100.0 * r.2);
             ch.draw_series(std::iter::once(Text::new(
@@ -203,7 +203,7 @@ impl Figure for HistoryPlot {
                 (x, y * 1.15),
                 (FONT, 12).into_font(),
             )))
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         }
         Ok(())
     }
@@ -243,4 +243,40 @@ pub fn save_plots(run: &Run, dir: &Path, ext: &str) -> Result<Vec<PathBuf>> {
         },
     )?;
     Ok(vec![mvp, res])
+}
+
+/// Plots the history (χ²/dof per run) to `path` (PNG or SVG).
+pub fn save_history_plot(entries: &[HistoryEntry], path: &Path) -> Result<()> {
+    let fig = HistoryPlot {
+        runs: entries
+            .iter()
+            .enumerate()
+            .map(|(i, e)| {
+                // Label each run by what changed since the one before.
+                let prev: &[String] = if i > 0 { &entries[i - 1].effects } else { &[] };
+                let added: Vec<&str> = e
+                    .effects
+                    .iter()
+                    .filter(|x| !prev.contains(x))
+                    .map(|x| x.as_str())
+                    .collect();
+                let removed: Vec<String> = prev
+                    .iter()
+                    .filter(|x| !e.effects.contains(x))
+                    .map(|x| format!("− {x}"))
+                    .collect();
+                let mut l: Vec<String> = added.iter().map(|a| format!("+ {a}")).collect();
+                l.extend(removed);
+                let l = if e.effects.is_empty() {
+                    "baseline".to_string()
+                } else if l.is_empty() {
+                    "(same effects)".into()
+                } else {
+                    l.join(", ")
+                };
+                (e.run, e.errors.chi2_dof, e.errors.rel_rmse, l)
+            })
+            .collect(),
+    };
+    save(path, 900, 520, &fig)
 }

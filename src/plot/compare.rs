@@ -1,14 +1,11 @@
 //! The comparison's figures, sized and lettered for a paper: a box plot per metric with every
 //! value and the mean ± confidence interval per group, and a bar chart of failure rates with
-//! Wilson intervals. Both draw on any plotters backend ([`crate::plot::Figure`]) and are saved
-//! as PNG or SVG by [`crate::plot::save`].
+//! Wilson intervals. Both draw on any plotters backend ([`super::Chart`]) and are saved
+//! as PNG or SVG by [`super::save`].
 
-use super::compare::{CompareReport, MetricReport};
-use super::describe::sorted;
-use super::failure::FailureReport;
-use super::report::axis_label;
+use super::{chart_err, save, Chart, FONT};
 use crate::error::{Error, Result};
-use crate::plot::{draw_err, save, Figure, FONT};
+use crate::stats::{axis_label, sorted, CompareReport, FailureReport, MetricReport};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -44,8 +41,8 @@ pub struct BoxPlot<'a> {
     pub reference: Option<&'a str>,
 }
 
-impl Figure for BoxPlot<'_> {
-    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+impl Chart for BoxPlot<'_> {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<()> {
         let m = self.metric;
         let k = m.groups.len();
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -70,7 +67,7 @@ impl Figure for BoxPlot<'_> {
             .x_label_area_size(90)
             .y_label_area_size(110)
             .build_cartesian_2d(-0.5f64..(k as f64 - 0.5), ylo..yhi)
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         chart
             .configure_mesh()
             .disable_x_mesh()
@@ -82,7 +79,7 @@ impl Figure for BoxPlot<'_> {
             .light_line_style(WHITE)
             .bold_line_style(RGBColor(215, 215, 215))
             .draw()
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         let box_x = -0.1; // box and dots left of centre, mean ± CI right of it
         let half = 0.2;
         for (i, g) in m.groups.iter().enumerate() {
@@ -105,10 +102,10 @@ impl Figure for BoxPlot<'_> {
             let line = ShapeStyle::from(&BLACK.mix(0.8)).stroke_width(2);
             chart
                 .draw_series([Rectangle::new([(x0, q1), (x1, q3)], c.mix(0.22).filled())])
-                .map_err(draw_err)?;
+                .map_err(chart_err)?;
             chart
                 .draw_series([Rectangle::new([(x0, q1), (x1, q3)], c.stroke_width(3))])
-                .map_err(draw_err)?;
+                .map_err(chart_err)?;
             chart
                 .draw_series([
                     PathElement::new(vec![(x0, s.median), (x1, s.median)], c.stroke_width(5)),
@@ -117,14 +114,14 @@ impl Figure for BoxPlot<'_> {
                     PathElement::new(vec![(xc - 0.08, w_hi), (xc + 0.08, w_hi)], line),
                     PathElement::new(vec![(xc - 0.08, w_lo), (xc + 0.08, w_lo)], line),
                 ])
-                .map_err(draw_err)?;
+                .map_err(chart_err)?;
             // Dots: a deterministic low-discrepancy sideways spread (golden-ratio sequence).
             chart
                 .draw_series(g.values.iter().enumerate().map(|(j, &v)| {
                     let u = (j as f64 * 0.618_033_988_75).fract() - 0.5;
                     Circle::new((xc + u * 1.5 * half, v), 6, c.mix(0.75).filled())
                 }))
-                .map_err(draw_err)?;
+                .map_err(chart_err)?;
             // Mean ± CI.
             let xm = x + 0.3;
             let bar = ShapeStyle::from(&BLACK).stroke_width(3);
@@ -140,7 +137,7 @@ impl Figure for BoxPlot<'_> {
                         bar,
                     ),
                 ])
-                .map_err(draw_err)?;
+                .map_err(chart_err)?;
             let root = area.get_base_pixel();
             let (px, py) = chart.backend_coord(&(xm, s.mean));
             let (px, py) = (px - root.0, py - root.1);
@@ -149,7 +146,7 @@ impl Figure for BoxPlot<'_> {
                 vec![(px, py - r), (px + r, py), (px, py + r), (px - r, py)],
                 BLACK.filled(),
             ))
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
             // Group label and n below the axis, in pixels of the whole figure.
             let (lx, ly) = chart.backend_coord(&(x, ylo));
             let name = if self.reference == Some(g.group.as_str()) {
@@ -163,7 +160,7 @@ impl Figure for BoxPlot<'_> {
                 (lx - root.0, ly - root.1 + 14),
                 TextStyle::from((FONT, 28).into_font()).pos(centre),
             ))
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
             area.draw(&Text::new(
                 format!("n = {}", s.n),
                 (lx - root.0, ly - root.1 + 50),
@@ -171,7 +168,7 @@ impl Figure for BoxPlot<'_> {
                     .color(&RGBColor(90, 90, 90))
                     .pos(centre),
             ))
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         }
         Ok(())
     }
@@ -186,8 +183,8 @@ pub struct RatesPlot<'a> {
     pub level: f64,
 }
 
-impl Figure for RatesPlot<'_> {
-    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+impl Chart for RatesPlot<'_> {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<()> {
         let modes = &self.failure.modes;
         let nm = modes.len();
         let groups: Vec<&str> = modes
@@ -215,7 +212,7 @@ impl Figure for RatesPlot<'_> {
             .x_label_area_size(110)
             .y_label_area_size(100)
             .build_cartesian_2d(-0.5f64..(nm as f64 - 0.5), 0f64..yhi)
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         chart
             .configure_mesh()
             .disable_x_mesh()
@@ -228,7 +225,7 @@ impl Figure for RatesPlot<'_> {
             .light_line_style(WHITE)
             .bold_line_style(RGBColor(215, 215, 215))
             .draw()
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         let span = 0.8;
         let bw = span / k as f64;
         let root = area.get_base_pixel();
@@ -243,7 +240,7 @@ impl Figure for RatesPlot<'_> {
                         Rectangle::new([(x0, 0.0), (x1, r.rate_pct)], c.mix(0.85).filled()),
                         Rectangle::new([(x0, 0.0), (x1, r.rate_pct)], c.stroke_width(2)),
                     ])
-                    .map_err(draw_err)?;
+                    .map_err(chart_err)?;
                 let bar = ShapeStyle::from(&BLACK).stroke_width(3);
                 let cap = bw * 0.18;
                 chart
@@ -258,7 +255,7 @@ impl Figure for RatesPlot<'_> {
                             bar,
                         ),
                     ])
-                    .map_err(draw_err)?;
+                    .map_err(chart_err)?;
                 let (px, py) = chart.backend_coord(&(xc, r.ci_high_pct));
                 area.draw(&Text::new(
                     format!("{}/{}", r.count, r.n),
@@ -266,7 +263,7 @@ impl Figure for RatesPlot<'_> {
                     TextStyle::from((FONT, 22).into_font())
                         .pos(Pos::new(HPos::Center, VPos::Bottom)),
                 ))
-                .map_err(draw_err)?;
+                .map_err(chart_err)?;
             }
             let (lx, ly) = chart.backend_coord(&(mi as f64, 0.0));
             area.draw(&Text::new(
@@ -274,7 +271,7 @@ impl Figure for RatesPlot<'_> {
                 (lx - root.0, ly - root.1 + 14),
                 TextStyle::from((FONT, 28).into_font()).pos(Pos::new(HPos::Center, VPos::Top)),
             ))
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         }
         // Legend: one row under the mode labels, centred on the plotting area, so it never
         // covers a bar.
@@ -298,13 +295,13 @@ impl Figure for RatesPlot<'_> {
                 [(x, y), (x + box_w, y + 24)],
                 colour(gi).mix(0.85).filled(),
             ))
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
             area.draw(&Text::new(
                 g.to_string(),
                 (x + box_w + gap, y + 12),
                 style.pos(Pos::new(HPos::Left, VPos::Center)),
             ))
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
             x += box_w + gap + widths[gi] + pad;
         }
         Ok(())
