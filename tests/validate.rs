@@ -24,17 +24,18 @@ fn with(names: &[&str]) -> Options {
     }
 }
 
-/// The variable whose residual signature each built-in leaves. Friction reads no recorded
-/// variable: it adds μ·F_n to F_t, and F_n/F_t ∝ D0/√(D0·d − d²) follows the cut depth
-/// (set by the rpm), so its residuals follow `cut_depth_mm`.
-fn signature(effect: &str) -> &'static str {
+/// The variables whose residual signature each built-in leaves. Friction reads no recorded
+/// variable: it adds μ·F_n to F_t, and with the study's reading (D0 ≫ R) F_n/F_t =
+/// 4pk/(πτ)·√D0/d grows with the blade diameter and with 1/d ∝ rpm, so its residuals follow
+/// the cutting speed π·D0·n/60 (which moves with both), or the depth/rpm.
+fn signature(effect: &str) -> &'static [&'static str] {
     match effect {
-        "wedge_angle" => "blade_angle_deg",
-        "rate_strengthening" => "cutting_speed_m_s",
-        "edge_wear" => "cut_index",
-        "diameter_scaling" => "diameter_mm",
-        "moisture_softening" => "moisture_pct",
-        "friction" => "cut_depth_mm",
+        "wedge_angle" => &["blade_angle_deg"],
+        "rate_strengthening" => &["cutting_speed_m_s"],
+        "edge_wear" => &["cut_index"],
+        "diameter_scaling" => &["diameter_mm"],
+        "moisture_softening" => &["moisture_pct"],
+        "friction" => &["cut_depth_mm", "cutting_speed_m_s", "rpm"],
         _ => unreachable!(),
     }
 }
@@ -56,8 +57,9 @@ fn check_hidden(effect: &str, seed: u64) {
     let top = &base.covariates[0];
     let want = signature(effect);
     assert!(
-        top.variable == want || top.aliases.iter().any(|a| a == want),
-        "{ctx}: top covariate {} {:?}, want {want}",
+        want.iter()
+            .any(|w| top.variable == *w || top.aliases.iter().any(|a| a == w)),
+        "{ctx}: top covariate {} {:?}, want one of {want:?}",
         top.variable,
         top.aliases
     );
@@ -116,27 +118,275 @@ fn hidden_effects_cover_the_whole_library() {
     }
 }
 
-/// The null test: with no hidden effect, no candidate is declared supported in ≥ 9 of 10 seeds,
-/// and the baseline sits at the noise level.
+/// The null test (issue 14): tables generated with the study's reading of Eq. 1–5 (D0 the blade
+/// diameter from the tool, R from `diameter_mm`) and no hidden effect, fitted with the shipped
+/// model file: no candidate is supported in ≥ 95 % of 20 seeds (≤ 1 false discovery), and the
+/// baseline sits at the noise level. (With D0 read from the stalk, `diameter_scaling` was
+/// "supported" in 10 of 10 seeds.) 20 cuts per blade keep each seed small (200 rows).
 #[test]
 fn no_hidden_effect_means_no_supported_candidate() {
-    let d = Design::default();
-    let spec = d.model();
-    let mut false_discoveries = 0;
-    for seed in 100..110 {
+    let d = Design {
+        cuts_per_blade: 20,
+        ..Design::default()
+    };
+    let spec = ModelSpec::load(&util::fixtures().join("validate/model.toml")).unwrap();
+    let mut false_discoveries = Vec::new();
+    for seed in 100..120 {
         let t = synth::generate(&d, &[], seed).unwrap();
         let r = run(&t, &spec, &Options::default());
         let x = r.error.overall.chi2_dof;
-        assert!((0.8..=1.2).contains(&x), "seed {seed}: χ²/dof {x}");
+        // χ²/dof has SD √(2/dof) ≈ 0.07 at dof ≈ 400: 0.7–1.3 is > 4 SD either side.
+        assert!((0.7..=1.3).contains(&x), "seed {seed}: χ²/dof {x}");
         let c = r.candidates.unwrap();
-        if c.ranking.iter().any(|k| k.supported) {
-            false_discoveries += 1;
+        if let Some(k) = c.ranking.iter().find(|k| k.supported) {
+            false_discoveries.push((seed, k.name.clone()));
         }
     }
     assert!(
-        false_discoveries <= 1,
-        "{false_discoveries} of 10 seeds declared an effect supported"
+        false_discoveries.len() <= 1,
+        "{} of 20 seeds declared an effect supported: {false_discoveries:?}",
+        false_discoveries.len()
     );
+}
+
+/// D0 is the blade's diameter: p and τ come back from noise-free data generated with the
+/// study's reading, and the report names the branch of Eq. 5 and τ's unit in it.
+#[test]
+fn eq5_branch_and_tau_unit_follow_the_study() {
+    let d = Design {
+        noise_rel: 0.0,
+        cuts_per_blade: 6,
+        ..Design::default()
+    };
+    let t = synth::generate(&d, &[], 1).unwrap();
+    let opts = Options {
+        noise: cutface::validate::NoiseSpec::Relative(0.05),
+        ..with(&[])
+    };
+    let r = run(&t, &d.model(), &opts);
+    let p = &r.fit.params[0];
+    let tau = &r.fit.params[1];
+    assert!((p.value / d.p_pa - 1.0).abs() < 1e-3, "{p:?}");
+    assert!((tau.value / d.tau - 1.0).abs() < 1e-3, "{tau:?}");
+    assert_eq!(tau.unit, "Pa·m^-½");
+    assert!(
+        r.model_notes.iter().any(|n| n.contains("D0 ≫ R")
+            && n.contains("180–240 mm")
+            && n.contains("τ in Pa·m^-½")),
+        "{:?}",
+        r.model_notes
+    );
+    assert!(r.text().contains("model: Eq. 5 branch D0 ≫ R"));
+}
+
+/// A hand-made table in the other branch (a 4 mm blade into a 200 mm stalk, D0 ≪ R) with the
+/// cut depth given per row: F_n = p·k·D0·d, F_t = τ·d·√((D0/2)² − (D0/2 − d)²), computed here
+/// with p = 0.1 MPa, k = 0.5, τ = 2 MPa. The depth column overrides feed and rpm (stated), and
+/// the 3 mm depth is capped at D0/2 = 2 mm (stated).
+#[test]
+fn the_other_branch_caps_and_depth_overrides_are_stated() {
+    let mut t = cutface::table::Table::new([
+        "tool",
+        "cut_depth_mm",
+        "blade_diameter_mm",
+        "diameter_mm",
+        "feed_m_s",
+        "rpm",
+        "peak_radial_n",
+        "peak_tangential_n",
+    ]);
+    let (p, k, tau, d0) = (1e5, 0.5, 2e6, 4e-3);
+    for (i, depth_mm) in [0.5, 1.0, 1.5, 3.0].iter().enumerate() {
+        let d = (depth_mm * 1e-3f64).min(d0 / 2.0);
+        let h = d0 / 2.0;
+        let fn_ = p * k * d0 * d;
+        let ft = tau * d * (h * h - (h - d) * (h - d)).sqrt();
+        for rep in 0..3 {
+            t.rows.push(
+                [
+                    "blade".to_string(),
+                    depth_mm.to_string(),
+                    "4".into(),
+                    "200".into(),
+                    "0.2".into(),
+                    format!("{}", 1200 + 600 * ((i + rep) % 3)),
+                    fn_.to_string(),
+                    ft.to_string(),
+                ]
+                .to_vec(),
+            );
+        }
+    }
+    let opts = Options {
+        noise: cutface::validate::NoiseSpec::Relative(0.05),
+        ..with(&[])
+    };
+    let spec = ModelSpec::parse("model = \"analytic\"\n", Path::new("m.toml")).unwrap();
+    let r = run(&t, &spec, &opts);
+    let fit_tau = &r.fit.params[1];
+    assert_eq!(fit_tau.unit, "Pa");
+    assert!((fit_tau.value / tau - 1.0).abs() < 1e-6, "{fit_tau:?}");
+    let notes = r.model_notes.join("\n");
+    assert!(notes.contains("D0 ≪ R"), "{notes}");
+    assert!(
+        notes.contains("3 row(s) have the cut depth capped at D0/2"),
+        "{notes}"
+    );
+    assert!(
+        notes.contains("cut depth from the cut_depth_mm column for 12 row(s)"),
+        "{notes}"
+    );
+    for v in &r.covariates {
+        if v.variable == "feed_m_s" || v.variable == "rpm" {
+            assert!(!v.used_by_model, "{} marked used", v.variable);
+        }
+    }
+}
+
+/// Rough edges of issue 14, each with the message it now gives.
+#[test]
+fn given_inputs_the_data_override_and_unknown_tools_are_errors() {
+    let d = Design {
+        cuts_per_blade: 4,
+        ..Design::default()
+    };
+    let t = synth::generate(&d, &[], 2).unwrap();
+    let data = Dataset::from_table(&t, &Roles::default()).unwrap();
+    let spec = ModelSpec::parse(
+        "[inputs]\ndiameter_mm = 8\n[tools.conventional]\nblade_diameter_mm = 240\n[tools.modular]\nblade_diameter_mm = 180\n",
+        Path::new("m.toml"),
+    )
+    .unwrap();
+    let e = validate(&data, &spec, &with(&[])).unwrap_err().to_string();
+    assert!(
+        e.contains("inputs.diameter_mm") && e.contains("`diameter_mm` column"),
+        "{e}"
+    );
+    let spec = ModelSpec::parse(
+        "[tools.conventional]\nblade_diameter_mm = 240\n",
+        Path::new("m.toml"),
+    )
+    .unwrap();
+    let e = validate(&data, &spec, &with(&[])).unwrap_err().to_string();
+    assert!(
+        e.contains("tools.modular") && e.contains("known: conventional"),
+        "{e}"
+    );
+    let e = ModelSpec::parse(
+        "[tools.x]\nblade_diameter_mm = 240\nblade_radius_mm = 120\n",
+        Path::new("m.toml"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("not both"), "{e}");
+}
+
+#[test]
+fn a_constant_variable_is_not_testable_here() {
+    let d = Design {
+        blade_angles_deg: vec![30.0],
+        cuts_per_blade: 30,
+        ..Design::default()
+    };
+    let t = synth::generate(&d, &[], 3).unwrap();
+    let r = run(&t, &d.model(), &Options::default());
+    let c = r.candidates.as_ref().unwrap();
+    assert!(c.ranking.iter().all(|k| k.name != "wedge_angle"));
+    assert!(
+        c.untestable
+            .iter()
+            .any(|(n, why)| n == "wedge_angle" && why.contains("`blade_angle_deg` is 30")),
+        "{:?}",
+        c.untestable
+    );
+    assert!(r
+        .text()
+        .contains("not testable here: wedge_angle (`blade_angle_deg` is 30 in every used row)"));
+}
+
+/// Temperature softening hidden, and only a candidate that cannot explain it offered: the
+/// report says temperature_c explains much of the residuals and prints an effect to write;
+/// pasting that template into an effects file makes it the supported candidate.
+#[test]
+fn an_unused_variable_that_explains_the_residuals_gets_an_effect_template() {
+    let hidden = parse_effects_toml(
+        "[effect.hidden_temp]\nfactor = \"1 - c * (temperature_c - 20)\"\nparams.c = { lo = -1, hi = 1 }\n",
+        Path::new("hidden.toml"),
+    )
+    .unwrap()
+    .remove(0);
+    let d = Design {
+        cuts_per_blade: 20,
+        ..Design::default()
+    };
+    let t = synth::generate(&d, &[(hidden, vec![0.012])], 31).unwrap();
+    let opts = Options {
+        candidates: Some(vec!["wedge_angle".into()]),
+        ..Options::default()
+    };
+    let r = run(&t, &d.model(), &opts);
+    let c = r.candidates.as_ref().unwrap();
+    assert!(c.ranking.iter().all(|k| !k.supported));
+    let g = c.suggestion.as_ref().expect("a suggestion");
+    assert_eq!(g.variable, "temperature_c");
+    assert!(g.explained > 0.2);
+    let text = r.text();
+    assert!(
+        text.contains("`temperature_c` explains") && text.contains("[effect.temperature_c_effect]"),
+        "{text}"
+    );
+    let mut spec = d.model();
+    spec.add_user_effects(parse_effects_toml(&g.template, Path::new("effects.toml")).unwrap())
+        .unwrap();
+    let r = run(&t, &spec, &Options::default());
+    let c = r.candidates.unwrap();
+    assert_eq!(c.ranking[0].name, "temperature_c_effect");
+    assert!(c.ranking[0].supported);
+}
+
+/// The alias group of the rotor speed (one tool: rpm, the cut depth and the cutting speed
+/// order the rows alike) is named by its first column, run after run.
+#[test]
+fn alias_groups_and_parameter_names_are_stable() {
+    let d = Design {
+        tools: vec![Design::default().tools[0].clone()],
+        cuts_per_blade: 30,
+        ..Design::default()
+    };
+    let t = synth::generate(
+        &d,
+        &[synth::hidden_builtin("rate_strengthening").unwrap()],
+        7,
+    )
+    .unwrap();
+    for _ in 0..2 {
+        let r = run(&t, &d.model(), &with(&[]));
+        let top = &r.covariates[0];
+        assert_eq!(top.variable, "rpm");
+        assert_eq!(top.aliases, ["cut_depth_mm", "cutting_speed_m_s"]);
+    }
+    // Two user effects with a parameter `a` each: both are qualified, not one.
+    let mut spec = d.model();
+    spec.add_user_effects(
+        parse_effects_toml(
+            "[effect.t1]\nfactor = \"1 + a * (temperature_c - 20)\"\nparams.a = { lo = -1, hi = 1 }\n\
+             [effect.t2]\nfactor = \"1 + a * (moisture_pct - 85) * pi / pi * e / e\"\nparams.a = { lo = -1, hi = 1 }\n",
+            Path::new("e.toml"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let r = run(&t, &spec, &with(&["t1", "t2"]));
+    let names: Vec<&str> = r.fit.params.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["p_pa", "tau", "k", "t1.a", "t2.a"]);
+    // `pi` and `e` are constants, not parameters.
+    let e = parse_effects_toml(
+        "[effect.t]\nfactor = \"1 + e * x\"\nparams.e = { lo = -1, hi = 1 }\n",
+        Path::new("e.toml"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("constants"), "{e}");
 }
 
 /// An effect not in the library (temperature softening): its covariate is ranked first, and a
@@ -200,7 +450,7 @@ fn the_resultant_is_reported_not_fitted_and_the_fit_recovers_strengths() {
     let p = &r.fit.params[0];
     let tau = &r.fit.params[1];
     assert!((p.value - d.p_pa).abs() < 3.0 * p.se, "{p:?}");
-    assert!((tau.value - d.tau_pa).abs() < 3.0 * tau.se, "{tau:?}");
+    assert!((tau.value - d.tau).abs() < 3.0 * tau.se, "{tau:?}");
     assert!(!r.fit.params[2].free);
 }
 
@@ -554,6 +804,31 @@ fn cli_bad_input_gives_clear_one_line_errors() {
         &["validate", "--measured", "bench.csv", "--model", "m.toml"],
     );
     assert!(e.contains("m.toml:2") && e.contains("blades"), "{e}");
+    // A typo in a formula of an effects file (no --with): exit 2 with its position.
+    let mut a = v.to_vec();
+    a.extend(["--effects", "e1.toml"]);
+    let e = err_of(d, &a);
+    assert!(
+        e.contains("unknown name `temprature_c` at column 10"),
+        "{e}"
+    );
+    // A filter on the measurements.
+    let o = util::run_in(
+        d,
+        &[
+            "validate",
+            "--measured",
+            "bench.csv",
+            "--no-plots",
+            "--no-history",
+            "--no-search",
+            "--where",
+            "tool == modular",
+        ],
+    );
+    assert!(o.status.success(), "{}", util::text(&o));
+    assert!(String::from_utf8_lossy(&o.stdout)
+        .contains("--where `tool == modular`: 60 row(s) left out"));
     // Bad flags, checked before any I/O.
     let e = err_of(d, &["validate", "--measured", "nope.csv", "--folds", "1"]);
     assert!(e.contains("--folds"), "{e}");
@@ -686,6 +961,9 @@ fn walkthrough_names_the_hidden_effects_and_reaches_the_noise_level() {
     assert!(s.contains("missing effect: rate_strengthening"), "{s}");
     assert!(s.contains("the data support `edge_wear`"), "{s}");
     assert!(s.contains("no further effect is supported"), "{s}");
+    // A fit summary is not headed like a failure.
+    assert!(!s.lines().any(|l| l.starts_with("error:")), "{s}");
+    assert!(s.contains("misfit: χ²/dof"), "{s}");
     let h = cutface::validate::history::read(&dir.path().join("history.jsonl")).unwrap();
     assert_eq!(h.len(), 3);
     assert!(h[0].errors.chi2_dof > 3.0 && (0.5..=1.5).contains(&h[2].errors.chi2_dof));

@@ -1,42 +1,39 @@
-//! The study's analytic cutting-force model (Eq. 1–5):
-//! F_cut = √(F_t² + F_n²), F_n = p·A_c, A_c = k·D0·d, F_t = τ·A_s, with the shear area
-//! A_s = (d²π/4)·√D0 when D0 ≫ R and A_s = d·√((D0/2)² − (D0/2 − d)²) when D0 ≪ R
-//! (D0 stalk diameter, d cut depth, R blade radius). SI inside: m, Pa, N.
+//! The study's analytic cutting-force model (Eq. 1–5), read with the study's own definitions:
+//! "The blade has a diameter of D0"; "k is a proportional coefficient, D0 is the blade diameter
+//! (mm), and d is the cutting depth (mm)"; R is the stalk's size.
 //!
-//! Radial force = F_n (compression under the edge), tangential = F_t (shear), resultant =
-//! F_cut. The cut depth per blade pass comes from the kinematics, d = 60·v_f/(n·z) (feed
-//! speed v_f, rpm n, z blades), unless the rows give `cut_depth_mm`; the peak occurs when the
-//! edge reaches the stalk's mid-plane, so d is capped at D0/2 (where A_s is largest).
+//! F_cut = √(F_t² + F_n²) (Eq. 1), F_n = p·A_c (Eq. 2), A_c = k·D0·d (Eq. 3), F_t = τ·A_s
+//! (Eq. 4), with the shear area (Eq. 5)
+//! A_s = (d²π/4)·√D0 when D0 ≫ R, and A_s = d·√((D0/2)² − (D0/2 − d)²) when D0 ≪ R.
+//!
+//! D0 is the blade diameter (a `blade_diameter_mm` column, or the tool's `[tools.NAME]`
+//! geometry), d the cutting depth per blade pass (a `cut_depth_mm` column, or the kinematics
+//! d = 60·v_f/(n·z) from feed speed v_f, rpm n and z blades), R the stalk radius
+//! (`diameter_mm`/2). The branch of Eq. 5 is chosen per row by D0 vs R (D0 > R: "D0 ≫ R"), and
+//! every row of one run must fall in the same branch, because τ has a different unit in each:
+//! Pa·m^-½ when D0 ≫ R (A_s in m^2.5), Pa when D0 ≪ R. The depth is capped where the formula
+//! stops making sense — at the stalk diameter 2R when D0 ≫ R (the blade cannot cut deeper than
+//! the stalk), at D0/2 when D0 ≪ R (the chord is largest there) — and each cap is reported.
+//! Radial force = F_n, tangential = F_t, resultant = F_cut. SI inside: m, Pa, N.
 
 use super::{Model, Param, RowsView};
-use crate::error::Result;
-use serde::Deserialize;
+use crate::error::{Error, Result};
 use std::collections::BTreeMap;
 
 /// Blade geometry of one tool.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ToolInputs {
-    /// Blades on the rotor (count). Default 4.
-    #[serde(default = "default_blades")]
+    /// Blades on the rotor z (count). Default 4.
     pub blades: f64,
-    /// Blade (rotor) radius R, mm. Default 100 mm.
-    #[serde(default = "default_radius")]
-    pub blade_radius_mm: f64,
-}
-
-fn default_blades() -> f64 {
-    4.0
-}
-fn default_radius() -> f64 {
-    100.0
+    /// Blade diameter D0, mm (the study's D0). Default 200 mm.
+    pub blade_diameter_mm: f64,
 }
 
 impl Default for ToolInputs {
     fn default() -> Self {
         ToolInputs {
-            blades: default_blades(),
-            blade_radius_mm: default_radius(),
+            blades: 4.0,
+            blade_diameter_mm: 200.0,
         }
     }
 }
@@ -44,17 +41,52 @@ impl Default for ToolInputs {
 /// Inputs of the analytic model that are not fitted.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct AnalyticInputs {
-    /// Geometry for tools not listed in `tools`. Default: 4 blades, R = 100 mm.
-    pub default_tool: ToolInputs,
-    /// Geometry per value of the `tool` column.
+    /// Geometry for rows whose tool is not listed in `tools` (the model file's `[inputs]`
+    /// `blades`, `blade_diameter_mm`). Default: none — such a row is an error naming the known
+    /// tools; with `tools` empty too, [`ToolInputs::default`] is used and the run says so.
+    pub default_tool: Option<ToolInputs>,
+    /// Geometry per value of the `tool` column. Default: empty.
     pub tools: BTreeMap<String, ToolInputs>,
-    /// Stalk diameter D0 (mm) for rows without a `diameter_mm` value. Default: none (rows
-    /// without a diameter cannot be predicted).
+    /// Stalk diameter 2R (mm) for a table without a `diameter_mm` column. Default: none (rows
+    /// without a diameter cannot be predicted). Given while the table has the column: an error.
     pub diameter_mm: Option<f64>,
-    /// Feed speed (m/s) for rows without `feed_m_s`. Default: none.
+    /// Feed speed (m/s) for a table without `feed_m_s`. Default: none. Same rule.
     pub feed_m_s: Option<f64>,
-    /// Rotor speed (rpm) for rows without `rpm`. Default: none.
+    /// Rotor speed (rpm) for a table without `rpm`. Default: none. Same rule.
     pub rpm: Option<f64>,
+}
+
+/// Which branch of Eq. 5 a row falls in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Branch {
+    /// D0 ≫ R: A_s = (d²π/4)·√D0, τ in Pa·m^-½.
+    BladeLarge,
+    /// D0 ≪ R: A_s = d·√((D0/2)² − (D0/2 − d)²), τ in Pa.
+    BladeSmall,
+}
+
+impl Branch {
+    /// The branch for blade diameter `d0` and stalk radius `r` (same unit): D0 > R is D0 ≫ R.
+    pub fn of(d0: f64, r: f64) -> Branch {
+        if d0 > r {
+            Branch::BladeLarge
+        } else {
+            Branch::BladeSmall
+        }
+    }
+    /// The unit of τ in this branch.
+    pub fn tau_unit(self) -> &'static str {
+        match self {
+            Branch::BladeLarge => "Pa·m^-½",
+            Branch::BladeSmall => "Pa",
+        }
+    }
+    fn formula(self) -> &'static str {
+        match self {
+            Branch::BladeLarge => "D0 ≫ R: A_s = (d²π/4)·√D0",
+            Branch::BladeSmall => "D0 ≪ R: A_s = d·√((D0/2)² − (D0/2 − d)²)",
+        }
+    }
 }
 
 /// The analytic model of Eq. 1–5.
@@ -63,12 +95,15 @@ pub struct Analytic {
     inputs: AnalyticInputs,
     params: Vec<Param>,
     obs: Vec<String>,
-    /// Per prepared row: (D0·d, A_s), m² and m² (NaN when unusable).
+    /// Per prepared row: (D0·d, A_s) in m² and m² or m^2.5 (NaN when unusable).
     geom: Vec<(f64, f64)>,
+    /// What the last [`Model::prepare`] read and decided, for the report.
+    notes: Vec<String>,
+    uses: Vec<String>,
 }
 
 impl Analytic {
-    /// The model with default parameters: p = 2 MPa, τ = 1 MPa free; k = 0.5 fixed (only the
+    /// The model with default parameters: p = 0.1 MPa, τ = 1e6 free; k = 0.5 fixed (only the
     /// product p·k is identifiable from forces).
     pub fn new(inputs: AnalyticInputs) -> Self {
         Analytic {
@@ -76,13 +111,20 @@ impl Analytic {
             params: vec![
                 Param::free(
                     "p_pa",
-                    2.0e6,
+                    1.0e5,
                     1.0e3,
                     1.0e9,
                     "Pa",
                     "compressive stress under the blade edge",
                 ),
-                Param::free("tau_pa", 1.0e6, 1.0e3, 1.0e9, "Pa", "tissue shear strength"),
+                Param::free(
+                    "tau",
+                    1.0e6,
+                    1.0e3,
+                    1.0e9,
+                    Branch::BladeLarge.tau_unit(),
+                    "tissue shear strength (Eq. 4; its unit follows the branch of Eq. 5)",
+                ),
                 Param::free(
                     "k",
                     0.5,
@@ -99,6 +141,8 @@ impl Analytic {
                 "peak_resultant_n".into(),
             ],
             geom: Vec::new(),
+            notes: Vec::new(),
+            uses: Vec::new(),
         }
     }
 
@@ -107,15 +151,24 @@ impl Analytic {
         &mut self.params
     }
 
-    /// The geometry of one cut: D0 (m), cut depth per pass (m, before the cap), blade radius
-    /// R (m) → (D0·d, A_s) with d capped at D0/2.
-    pub fn geometry(d0: f64, bite: f64, r: f64) -> (f64, f64) {
-        let d = bite.min(d0 / 2.0);
-        let a_s = if d0 >= r {
-            d * d * std::f64::consts::PI / 4.0 * d0.sqrt()
-        } else {
-            let h = d0 / 2.0;
-            d * (h * h - (h - d) * (h - d)).max(0.0).sqrt()
+    /// The cut depth after the cap of `branch` (all lengths in one unit): at most the stalk
+    /// diameter 2R when D0 ≫ R, at most D0/2 when D0 ≪ R.
+    pub fn capped_depth(d0: f64, depth: f64, r: f64, branch: Branch) -> f64 {
+        match branch {
+            Branch::BladeLarge => depth.min(2.0 * r),
+            Branch::BladeSmall => depth.min(d0 / 2.0),
+        }
+    }
+
+    /// The geometry of one cut: blade diameter D0 (m), cut depth d (m, already capped), and
+    /// the branch → (D0·d, A_s).
+    pub fn geometry(d0: f64, d: f64, branch: Branch) -> (f64, f64) {
+        let a_s = match branch {
+            Branch::BladeLarge => d * d * std::f64::consts::PI / 4.0 * d0.sqrt(),
+            Branch::BladeSmall => {
+                let h = d0 / 2.0;
+                d * (h * h - (h - d) * (h - d)).max(0.0).sqrt()
+            }
         };
         (d0 * d, a_s)
     }
@@ -123,6 +176,17 @@ impl Analytic {
     /// Forces (radial, tangential) for geometry `(D0·d, A_s)` and `p`, `τ`, `k`.
     pub fn forces(geom: (f64, f64), p: f64, tau: f64, k: f64) -> (f64, f64) {
         (p * k * geom.0, tau * geom.1)
+    }
+}
+
+fn span(v: &[f64]) -> String {
+    let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let f = |x: f64| crate::table::fmt_f64((x * 1e3).round() / 1e3);
+    if lo == hi {
+        f(lo)
+    } else {
+        format!("{}–{}", f(lo), f(hi))
     }
 }
 
@@ -143,16 +207,46 @@ impl Model for Analytic {
         &self.params
     }
     fn uses(&self) -> Vec<String> {
-        ["diameter_mm", "feed_m_s", "rpm", "cut_depth_mm"]
+        if self.uses.is_empty() {
+            [
+                "blade_diameter_mm",
+                "diameter_mm",
+                "feed_m_s",
+                "rpm",
+                "cut_depth_mm",
+            ]
             .iter()
             .map(|s| s.to_string())
             .collect()
+        } else {
+            self.uses.clone()
+        }
+    }
+    fn notes(&self) -> Vec<String> {
+        self.notes.clone()
     }
 
     fn prepare(&mut self, rows: RowsView<'_>) -> Result<Vec<Option<String>>> {
         let vars = rows.vars;
         let n = vars.n_rows;
+        // A given input that the table also has is ambiguous: say so rather than pick one.
+        for (key, given) in [
+            ("diameter_mm", self.inputs.diameter_mm),
+            ("feed_m_s", self.inputs.feed_m_s),
+            ("rpm", self.inputs.rpm),
+        ] {
+            if let (Some(v), Some(_)) = (given, vars.index(key)) {
+                return Err(Error::param(
+                    format!("inputs.{key}"),
+                    format!(
+                        "is given ({v}) but the measurements have a `{key}` column, which would \
+                         override it; remove one of the two"
+                    ),
+                ));
+            }
+        }
         let col = |name: &str| vars.index(name).map(|i| vars.columns[i].clone());
+        let blade_col = col("blade_diameter_mm");
         let dia = col("diameter_mm");
         let feed = col("feed_m_s");
         let rpm = col("rpm");
@@ -161,47 +255,194 @@ impl Model for Analytic {
         let pick = |v: &Option<Vec<f64>>, i: usize, dflt: Option<f64>| {
             v.as_ref().map(|c| c[i]).filter(|x| x.is_finite()).or(dflt)
         };
+        let fallback = match self.inputs.default_tool {
+            Some(t) => Some(t),
+            None if self.inputs.tools.is_empty() => Some(ToolInputs::default()),
+            None => None,
+        };
+        let mut notes = Vec::new();
+        let mut used_default = 0usize;
         let mut why = vec![None; n];
         let mut geom = vec![(f64::NAN, f64::NAN); n];
         let mut depth_out = vec![f64::NAN; n];
         let mut speed_out = vec![f64::NAN; n];
+        let (mut from_depth_col, mut from_kinematics) = (0usize, 0usize);
+        let mut capped = 0usize;
+        let mut branch_rows: [Vec<usize>; 2] = [Vec::new(), Vec::new()];
+        let (mut d0s, mut rs) = (Vec::new(), Vec::new());
+        let mut close = 0usize;
         for i in 0..n {
-            let tool = tool_c
-                .and_then(|c| self.inputs.tools.get(&rows.cond_values[i][c]))
-                .copied()
-                .unwrap_or(self.inputs.default_tool);
-            let r = tool.blade_radius_mm * 1e-3;
-            let Some(d0) = pick(&dia, i, self.inputs.diameter_mm) else {
-                why[i] =
-                    Some("no diameter_mm (give the column or `diameter_mm` in [inputs])".into());
+            let tool_name = tool_c.map(|c| rows.cond_values[i][c].as_str());
+            let listed = tool_name.and_then(|t| self.inputs.tools.get(t)).copied();
+            let row_d0 = pick(&blade_col, i, None);
+            let tool = match (listed, fallback) {
+                (Some(t), _) => Some(t),
+                (None, Some(t)) => {
+                    if row_d0.is_none() {
+                        used_default += 1;
+                    }
+                    Some(t)
+                }
+                (None, None) => None,
+            };
+            let Some(tool) = tool.or_else(|| {
+                // A blade_diameter_mm column gives D0; the blade count is needed only when
+                // the depth comes from the kinematics.
+                row_d0.map(|d| ToolInputs {
+                    blades: f64::NAN,
+                    blade_diameter_mm: d,
+                })
+            }) else {
+                let known: Vec<&str> = self.inputs.tools.keys().map(String::as_str).collect();
+                return Err(Error::param(
+                    format!("tools.{}", tool_name.unwrap_or("?")),
+                    format!(
+                        "line {}: tool `{}` has no [tools.{}] geometry (known: {}) and the row \
+                         has no blade_diameter_mm",
+                        rows.lines.get(i).copied().unwrap_or(0),
+                        tool_name.unwrap_or(""),
+                        tool_name.unwrap_or("NAME"),
+                        known.join(", ")
+                    ),
+                ));
+            };
+            let d0 = row_d0.unwrap_or(tool.blade_diameter_mm) * 1e-3;
+            let Some(stalk) = pick(&dia, i, self.inputs.diameter_mm) else {
+                why[i] = Some(
+                    "no diameter_mm (the stalk's; give the column or `diameter_mm` in [inputs])"
+                        .into(),
+                );
                 continue;
             };
-            let d0 = d0 * 1e-3;
+            let r = stalk * 1e-3 / 2.0;
             let n_rpm = pick(&rpm, i, self.inputs.rpm);
             if let Some(n_rpm) = n_rpm {
-                speed_out[i] = 2.0 * std::f64::consts::PI * r * n_rpm / 60.0;
+                speed_out[i] = std::f64::consts::PI * d0 * n_rpm / 60.0;
             }
             let bite = match pick(&depth, i, None) {
-                Some(d) => d * 1e-3,
+                Some(d) => {
+                    from_depth_col += 1;
+                    d * 1e-3
+                }
                 None => match (pick(&feed, i, self.inputs.feed_m_s), n_rpm) {
-                    (Some(v), Some(n_rpm)) if n_rpm > 0.0 => 60.0 * v / (n_rpm * tool.blades),
+                    (Some(v), Some(n_rpm)) if n_rpm > 0.0 && tool.blades > 0.0 => {
+                        from_kinematics += 1;
+                        60.0 * v / (n_rpm * tool.blades)
+                    }
                     _ => {
-                        why[i] =
-                            Some("no cut depth: needs cut_depth_mm, or feed_m_s and rpm".into());
+                        why[i] = Some(
+                            "no cut depth: needs cut_depth_mm, or feed_m_s, rpm and the tool's \
+                             blades"
+                                .into(),
+                        );
                         continue;
                     }
                 },
             };
-            if !(d0 > 0.0 && bite > 0.0) {
+            if !(d0 > 0.0 && r > 0.0 && bite > 0.0) {
                 why[i] = Some(format!(
-                    "diameter {} mm and cut depth {} mm must be positive",
+                    "blade diameter {} mm, stalk diameter {} mm and cut depth {} mm must be positive",
                     d0 * 1e3,
+                    r * 2e3,
                     bite * 1e3
                 ));
                 continue;
             }
-            geom[i] = Analytic::geometry(d0, bite, r);
-            depth_out[i] = bite.min(d0 / 2.0) * 1e3;
+            let branch = Branch::of(d0, r);
+            branch_rows[usize::from(branch == Branch::BladeSmall)].push(i);
+            let ratio = d0 / r;
+            if (0.1..10.0).contains(&ratio) {
+                close += 1;
+            }
+            let d = Analytic::capped_depth(d0, bite, r, branch);
+            if d < bite {
+                capped += 1;
+            }
+            geom[i] = Analytic::geometry(d0, d, branch);
+            depth_out[i] = d * 1e3;
+            d0s.push(d0 * 1e3);
+            rs.push(r * 1e3);
+        }
+        if !branch_rows[0].is_empty() && !branch_rows[1].is_empty() {
+            let line = |i: usize| rows.lines.get(i).copied().unwrap_or(0);
+            return Err(Error::param(
+                "model",
+                format!(
+                    "rows fall in both branches of Eq. 5 ({} rows D0 ≫ R, e.g. line {}; {} rows \
+                     D0 ≪ R, e.g. line {}), where τ has different units (Pa·m^-½, Pa); \
+                     validate them separately",
+                    branch_rows[0].len(),
+                    line(branch_rows[0][0]),
+                    branch_rows[1].len(),
+                    line(branch_rows[1][0])
+                ),
+            ));
+        }
+        let branch = if branch_rows[1].is_empty() {
+            Branch::BladeLarge
+        } else {
+            Branch::BladeSmall
+        };
+        self.params[1].unit = branch.tau_unit().into();
+        if !d0s.is_empty() {
+            notes.push(format!(
+                "Eq. 5 branch {} for all {} predicted rows (blade diameter D0 {} mm vs stalk \
+                 radius R {} mm); τ in {}",
+                branch.formula(),
+                d0s.len(),
+                span(&d0s),
+                span(&rs),
+                branch.tau_unit()
+            ));
+        }
+        if close > 0 {
+            notes.push(format!(
+                "{close} row(s) have D0/R between 0.1 and 10: neither D0 ≫ R nor D0 ≪ R holds well"
+            ));
+        }
+        if used_default > 0 {
+            let t = fallback.expect("used");
+            notes.push(format!(
+                "{used_default} row(s) use the default tool geometry ({} blades, D0 = {} mm){}",
+                t.blades,
+                t.blade_diameter_mm,
+                if self.inputs.default_tool.is_some() {
+                    " from [inputs]"
+                } else {
+                    ": no [tools.NAME] or blade_diameter_mm given"
+                }
+            ));
+        }
+        if capped > 0 {
+            notes.push(format!(
+                "{capped} row(s) have the cut depth capped at {} (Eq. 5 {})",
+                match branch {
+                    Branch::BladeLarge => "the stalk diameter 2R",
+                    Branch::BladeSmall => "D0/2",
+                },
+                branch.formula()
+            ));
+        }
+        let mut uses: Vec<String> = vec!["diameter_mm".into()];
+        if blade_col.is_some() {
+            uses.push("blade_diameter_mm".into());
+        }
+        if from_depth_col > 0 {
+            uses.push("cut_depth_mm".into());
+        }
+        if from_kinematics > 0 {
+            uses.extend(["feed_m_s".to_string(), "rpm".to_string()]);
+        }
+        if from_depth_col > 0 && (feed.is_some() || rpm.is_some()) {
+            notes.push(format!(
+                "cut depth from the cut_depth_mm column for {from_depth_col} row(s): feed_m_s and \
+                 rpm are not used for the depth there{}",
+                if from_kinematics > 0 {
+                    format!(" (d = 60·v_f/(n·z) for the other {from_kinematics})")
+                } else {
+                    String::new()
+                }
+            ));
         }
         if depth.is_none() {
             vars.set("cut_depth_mm", depth_out);
@@ -210,6 +451,8 @@ impl Model for Analytic {
             vars.set("cutting_speed_m_s", speed_out);
         }
         self.geom = geom;
+        self.notes = notes;
+        self.uses = uses;
         Ok(why)
     }
 
@@ -230,19 +473,30 @@ mod tests {
 
     #[test]
     fn equations_by_hand() {
-        // D0 = 8 mm, d = 2 mm, R = 100 mm (D0 ≪ R):
-        // A_c/k = 8e-3·2e-3 = 1.6e-5 m²; A_s = 2e-3·√(4e-3² − 2e-3²) = 2e-3·√1.2e-5 = 6.9282e-6 m².
-        let g = Analytic::geometry(8e-3, 2e-3, 0.1);
-        assert!((g.0 - 1.6e-5).abs() < 1e-18);
+        // Blade D0 = 240 mm, stalk R = 4 mm, d = 2.5 mm: D0 ≫ R.
+        // A_c/k = 0.24·2.5e-3 = 6e-4 m²; A_s = (2.5e-3)²·π/4·√0.24 = 4.9087e-6·0.4899 = 2.4047e-6.
+        let b = Branch::of(0.24, 4e-3);
+        assert_eq!(b, Branch::BladeLarge);
+        assert_eq!(b.tau_unit(), "Pa·m^-½");
+        let g = Analytic::geometry(0.24, 2.5e-3, b);
+        assert!((g.0 - 6e-4).abs() < 1e-15);
+        assert!((g.1 - 2.404_7e-6).abs() < 1e-10, "{}", g.1);
+        // F_n = p·k·A_c/k = 2e6·0.5·6e-4 = 600 N; F_t = 5e6·2.4047e-6 = 12.02 N.
+        let (fr, ft) = Analytic::forces(g, 2e6, 5e6, 0.5);
+        assert!((fr - 600.0).abs() < 1e-9);
+        assert!((ft - 12.0235).abs() < 1e-3, "{ft}");
+        // D0 ≫ R: the depth is capped at the stalk diameter 2R = 8 mm.
+        assert_eq!(Analytic::capped_depth(0.24, 9e-3, 4e-3, b), 8e-3);
+        // D0 ≪ R: blade D0 = 8 mm, stalk R = 100 mm, d = 2 mm: A_s = 2e-3·√(4e-3² − 2e-3²)
+        // = 2e-3·√1.2e-5 = 6.9282e-6 m², τ in Pa.
+        let b = Branch::of(8e-3, 0.1);
+        assert_eq!(b, Branch::BladeSmall);
+        assert_eq!(b.tau_unit(), "Pa");
+        let g = Analytic::geometry(8e-3, 2e-3, b);
         assert!((g.1 - 6.928203e-6).abs() < 1e-11, "{}", g.1);
-        let (fr, ft) = Analytic::forces(g, 2e6, 1e6, 0.5);
-        assert!((fr - 16.0).abs() < 1e-9);
-        assert!((ft - 6.928203).abs() < 1e-5);
-        // Depth capped at D0/2: A_s = 4e-3·√(16e-6) = 1.6e-5.
-        let g = Analytic::geometry(8e-3, 9e-3, 0.1);
+        // Depth capped at D0/2 = 4 mm: A_s = 4e-3·√(16e-6) = 1.6e-5.
+        let d = Analytic::capped_depth(8e-3, 9e-3, 0.1, b);
+        let g = Analytic::geometry(8e-3, d, b);
         assert!((g.0 - 3.2e-5).abs() < 1e-18 && (g.1 - 1.6e-5).abs() < 1e-15);
-        // D0 ≫ R branch: A_s = d²π/4·√D0 = 4e-6·π/4·√0.2.
-        let g = Analytic::geometry(0.2, 2e-3, 0.05);
-        assert!((g.1 - 4e-6 * std::f64::consts::PI / 4.0 * 0.2f64.sqrt()).abs() < 1e-15);
     }
 }

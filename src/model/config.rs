@@ -4,13 +4,13 @@
 //! ```toml
 //! model = "analytic"                 # or "table" (with `file = "dem_sweep.csv"`)
 //! with = ["rate_strengthening"]      # effects in the model
-//! [params.tau_pa]                    # override a parameter
-//! value = 1.2e6
+//! [params.tau]                       # override a parameter
+//! value = 5e6
 //! [inputs]                           # analytic model inputs (defaults in AnalyticInputs)
-//! blades = 4
-//! blade_radius_mm = 100
+//! blades = 4                         # geometry of tools not listed under [tools]
+//! blade_diameter_mm = 200            # the study's D0 (or blade_radius_mm = D0/2)
 //! [tools.modular]                    # geometry per value of the `tool` column
-//! blade_radius_mm = 80
+//! blade_diameter_mm = 180
 //! [effect.temperature_softening]     # a user effect: a formula, no Rust
 //! description = "warm tissue is softer"
 //! factor = "1 + a * (temperature_c - 20)"
@@ -45,7 +45,7 @@ struct ModelToml {
     params: BTreeMap<String, ParamToml>,
     inputs: Option<InputsToml>,
     #[serde(default)]
-    tools: BTreeMap<String, ToolInputs>,
+    tools: BTreeMap<String, ToolToml>,
     #[serde(default)]
     effect: BTreeMap<String, EffectToml>,
 }
@@ -75,7 +75,52 @@ struct InputsToml {
     feed_m_s: Option<f64>,
     rpm: Option<f64>,
     blades: Option<f64>,
+    blade_diameter_mm: Option<f64>,
     blade_radius_mm: Option<f64>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct ToolToml {
+    blades: Option<f64>,
+    blade_diameter_mm: Option<f64>,
+    blade_radius_mm: Option<f64>,
+}
+
+/// A tool's geometry from `blades` and the blade diameter D0 (`blade_diameter_mm`, or
+/// `blade_radius_mm` = D0/2); `None` when neither size nor count is given.
+fn tool_geometry(
+    blades: Option<f64>,
+    diameter: Option<f64>,
+    radius: Option<f64>,
+    key: &str,
+) -> Result<Option<ToolInputs>> {
+    let d0 = match (diameter, radius) {
+        (Some(_), Some(_)) => {
+            return Err(Error::param(
+                key,
+                "give blade_diameter_mm (the study's D0) or blade_radius_mm (D0/2), not both",
+            ))
+        }
+        (Some(d), None) => Some(d),
+        (None, Some(r)) => Some(2.0 * r),
+        (None, None) => None,
+    };
+    if blades.is_none() && d0.is_none() {
+        return Ok(None);
+    }
+    let dflt = ToolInputs::default();
+    let t = ToolInputs {
+        blades: blades.unwrap_or(dflt.blades),
+        blade_diameter_mm: d0.unwrap_or(dflt.blade_diameter_mm),
+    };
+    if !(t.blades > 0.0 && t.blade_diameter_mm > 0.0) {
+        return Err(Error::param(
+            key,
+            "blades and blade_diameter_mm must be positive",
+        ));
+    }
+    Ok(Some(t))
 }
 
 #[derive(Debug, Deserialize)]
@@ -183,28 +228,24 @@ impl ModelSpec {
                     inputs.diameter_mm = i.diameter_mm;
                     inputs.feed_m_s = i.feed_m_s;
                     inputs.rpm = i.rpm;
-                    if let Some(b) = i.blades {
-                        inputs.default_tool.blades = b;
-                    }
-                    if let Some(r) = i.blade_radius_mm {
-                        inputs.default_tool.blade_radius_mm = r;
-                    }
+                    inputs.default_tool = tool_geometry(
+                        i.blades,
+                        i.blade_diameter_mm,
+                        i.blade_radius_mm,
+                        &key("inputs"),
+                    )?;
                 }
                 for (name, t) in &m.tools {
-                    if !(t.blades > 0.0 && t.blade_radius_mm > 0.0) {
+                    let k = key(&format!("tools.{name}"));
+                    let Some(g) =
+                        tool_geometry(t.blades, t.blade_diameter_mm, t.blade_radius_mm, &k)?
+                    else {
                         return Err(Error::param(
-                            key(&format!("tools.{name}")),
-                            "blades and blade_radius_mm must be positive",
+                            k,
+                            "gives no geometry (blade_diameter_mm and blades)",
                         ));
-                    }
-                }
-                inputs.tools = m.tools.clone();
-                let tool = inputs.default_tool;
-                if !(tool.blades > 0.0 && tool.blade_radius_mm > 0.0) {
-                    return Err(Error::param(
-                        key("inputs"),
-                        "blades and blade_radius_mm must be positive",
-                    ));
+                    };
+                    inputs.tools.insert(name.clone(), g);
                 }
                 let mut a = Analytic::new(inputs);
                 apply_params(a.params_mut(), &m.params, &key("params"))?;
@@ -386,6 +427,12 @@ fn effects_from(map: &BTreeMap<String, EffectToml>, path: &Path) -> Result<Vec<E
         let mut params = Vec::new();
         for (pn, p) in &e.params {
             let pk = format!("{key}.params.{pn}");
+            if pn == "pi" || pn == "e" {
+                return Err(Error::param(
+                    pk,
+                    "`pi` and `e` are constants in formulas; name the parameter otherwise",
+                ));
+            }
             let (Some(lo), Some(hi)) = (p.lo, p.hi) else {
                 return Err(Error::param(pk, "needs bounds `lo` and `hi`"));
             };
@@ -466,7 +513,7 @@ mod tests {
         let text = r#"
 model = "analytic"
 with = ["rate_strengthening", "temp"]
-[params.tau_pa]
+[params.tau]
 value = 1.5e6
 [inputs]
 blades = 2

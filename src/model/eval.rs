@@ -69,8 +69,9 @@ pub struct Evaluator<'a> {
 }
 
 impl<'a> Evaluator<'a> {
-    /// Binds `effects` (in order) on top of `model`. Effect parameter names that clash are
-    /// qualified as `effect.param`.
+    /// Binds `effects` (in order) on top of `model`. An effect parameter whose name occurs
+    /// more than once (in the model or in several effects) is qualified as `effect.param`
+    /// everywhere, so no `a` stands beside an `other.a`.
     pub fn new(
         model: &'a dyn Model,
         vars: &'a Vars,
@@ -81,12 +82,26 @@ impl<'a> Evaluator<'a> {
         let mut owner = vec![None; params.len()];
         let mut ranges = Vec::new();
         let mut bound = Vec::new();
+        let count = |name: &str| {
+            params.iter().filter(|q| q.name == name).count()
+                + effects
+                    .iter()
+                    .flat_map(|e| e.params.iter())
+                    .filter(|q| q.name == name)
+                    .count()
+        };
+        let clashing: Vec<bool> = effects
+            .iter()
+            .flat_map(|e| e.params.iter())
+            .map(|p| count(&p.name) > 1)
+            .collect();
+        let mut clash = clashing.into_iter();
         for (ei, e) in effects.iter().enumerate() {
             bound.push(e.bind(model, vars)?);
             let start = params.len();
             for p in &e.params {
                 let mut p = p.clone();
-                if params.iter().any(|q| q.name == p.name) {
+                if clash.next().expect("one per parameter") {
                     p.name = format!("{}.{}", e.name, p.name);
                 }
                 params.push(p);

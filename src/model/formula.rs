@@ -57,6 +57,7 @@ impl Fun {
 }
 
 /// The functions a formula may call (also accepted with a `math::` prefix).
+/// The constants `pi` and `e` are names every formula knows.
 pub const FUNCTIONS: &str = "exp, ln, log10, sqrt, abs, tanh, sin, cos, tan, atan, min(a,b), \
                              max(a,b), pow(a,b), if(cond,a,b)";
 
@@ -393,6 +394,13 @@ fn compile(
             Value::Boolean(x) => b(*x),
             other => return Err(format!("`{other}` is not a number")),
         }),
+        // The constants π and e are names, not variables.
+        Operator::VariableIdentifierRead { identifier } if identifier == "pi" => {
+            Expr::Const(std::f64::consts::PI)
+        }
+        Operator::VariableIdentifierRead { identifier } if identifier == "e" => {
+            Expr::Const(std::f64::consts::E)
+        }
         Operator::VariableIdentifierRead { identifier } => {
             let i = match names.iter().position(|x| x == identifier) {
                 Some(i) => i,

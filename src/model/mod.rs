@@ -17,7 +17,7 @@ mod linearized;
 mod mode;
 mod table_model;
 
-pub use analytic::{Analytic, AnalyticInputs, ToolInputs};
+pub use analytic::{Analytic, AnalyticInputs, Branch, ToolInputs};
 pub use config::{load_effects_file, parse_effects_toml, ModelFactory, ModelKind, ModelSpec};
 pub use effect::{builtin, library, BoundEffect, Effect, EffectKind};
 pub use eval::{BaseCache, Evaluator};
@@ -33,7 +33,7 @@ use serde::{Deserialize, Serialize};
 /// A model or effect parameter: value, bounds, unit, and whether fits may change it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Param {
-    /// Name (snake_case, unit suffix where it has one, e.g. `tau_pa`).
+    /// Name (snake_case, unit suffix where it has one, e.g. `p_pa`).
     pub name: String,
     /// Initial (or fixed) value, in `unit`.
     pub value: f64,
@@ -164,6 +164,11 @@ pub trait Model: Send + Sync {
     /// supported ones with the model itself.
     fn expensive(&self) -> bool {
         false
+    }
+    /// What the last [`Model::prepare`] decided that the user should know (the branch of an
+    /// equation, an input that was capped, a default assumed), one sentence each.
+    fn notes(&self) -> Vec<String> {
+        Vec::new()
     }
     /// Predicted conditions that matched no measured row (for the report).
     fn unmatched(&self) -> Vec<String> {

@@ -61,6 +61,18 @@ fn adj(r2: f64, n: usize, k: usize) -> f64 {
     1.0 - (1.0 - r2) * (n as f64 - 1.0) / (n as f64 - k as f64 - 1.0)
 }
 
+impl Relation {
+    /// The `on = [...]` pattern of an effect on this relation's observable: force components
+    /// share one pattern (`peak_*_n`), other observables are named as they are.
+    pub fn observable_pattern(&self) -> String {
+        if crate::model::glob_match("peak_*_n", &self.observable) {
+            "peak_*_n".into()
+        } else {
+            self.observable.clone()
+        }
+    }
+}
+
 /// Relation of residuals `r` to variable values `x` (same length, all finite).
 pub fn relate(variable: &str, observable: &str, x: &[f64], r: &[f64]) -> Option<Relation> {
     let n = x.len();
@@ -221,7 +233,22 @@ pub fn rank_variables(
             None => kept.push((v, r)),
         }
     }
-    kept.into_iter().map(|(_, r)| r).collect()
+    // A group of aliases is named by its first variable in column order, whichever of them
+    // happened to explain a hair more: the name is then the same from run to run.
+    kept.into_iter()
+        .map(|(v, mut r)| {
+            let mut members: Vec<(usize, String)> = std::iter::once((v, r.variable.clone()))
+                .chain(r.aliases.iter().map(|a| {
+                    let i = variables.iter().position(|x| x == a).expect("a variable");
+                    (i, a.clone())
+                }))
+                .collect();
+            members.sort();
+            r.variable = members[0].1.clone();
+            r.aliases = members[1..].iter().map(|m| m.1.clone()).collect();
+            r
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -120,7 +120,10 @@ mod doc_default_tests {
         check(
             include_str!("../model/analytic.rs"),
             "ToolInputs",
-            &[("blades", t.blades), ("blade_radius_mm", t.blade_radius_mm)],
+            &[
+                ("blades", t.blades),
+                ("blade_diameter_mm", t.blade_diameter_mm),
+            ],
         );
     }
 }

@@ -176,8 +176,25 @@ pub struct CandidateSummary {
     pub ranking: Vec<Candidate>,
     /// Candidates not tried, and why.
     pub skipped: Vec<(String, String)>,
+    /// Candidates that cannot be tested on these rows (their variable is constant), and why.
+    pub untestable: Vec<(String, String)>,
+    /// With no candidate supported: the effect to write on a variable that explains much of
+    /// the residuals and that no candidate uses.
+    pub suggestion: Option<Suggestion>,
     /// How the candidates were fitted (exact or on a linearised model).
     pub strategy: String,
+}
+
+/// An effect the user should write: the variable, the share of residual variance it explains,
+/// and an effects-file template.
+#[derive(Debug, Clone, Serialize)]
+pub struct Suggestion {
+    /// The variable.
+    pub variable: String,
+    /// Share of the residual variance it explains (fraction).
+    pub explained: f64,
+    /// `[effect.NAME]` text to paste into an effects file.
+    pub template: String,
 }
 
 /// What went into the run.
@@ -207,6 +224,8 @@ pub struct DataSummary {
     pub reported_not_fitted: Vec<String>,
     /// Predicted conditions without measurements (table models).
     pub unmeasured_predictions: Vec<String>,
+    /// Row filters applied before the run (`--where`) and the rows each left out.
+    pub filtered_out: Vec<(String, usize)>,
 }
 
 /// Everything a run found.
@@ -236,6 +255,8 @@ pub struct Report {
     pub candidates: Option<CandidateSummary>,
     /// Model evaluations (cache misses) and cache hits.
     pub model_evaluations: (usize, usize),
+    /// What the model decided on these rows (the branch of Eq. 5, caps, defaults assumed).
+    pub model_notes: Vec<String>,
     /// Warnings.
     pub warnings: Vec<String>,
     /// Plot files written.
@@ -323,6 +344,9 @@ impl Report {
             d.conditions.join(", "),
             d.observables.join(", ")
         );
+        for (f, n) in &d.filtered_out {
+            let _ = writeln!(w, "  --where `{f}`: {n} row(s) left out before the run");
+        }
         if !d.reported_not_fitted.is_empty() {
             let _ = writeln!(
                 w,
@@ -359,6 +383,9 @@ impl Report {
                     .collect::<Vec<_>>()
                     .join("; ")
             );
+        }
+        for x in &self.model_notes {
+            let _ = writeln!(w, "model: {x}");
         }
         let _ = writeln!(w, "noise:");
         for n in &self.noise {
@@ -397,7 +424,7 @@ impl Report {
         let e = &self.error.overall;
         let _ = writeln!(
             w,
-            "\nerror: χ²/dof = {} (χ² = {}, dof = {}), relative error {} %, AIC {}, BIC {}",
+            "\nmisfit: χ²/dof = {} (χ² = {}, dof = {}), relative error {} %, AIC {}, BIC {}",
             num(e.chi2_dof),
             num(e.chi2),
             e.dof,
@@ -525,6 +552,9 @@ impl Report {
             for (n, why) in &c.skipped {
                 let _ = writeln!(w, "  skipped {n}: {why}");
             }
+            for (n, why) in &c.untestable {
+                let _ = writeln!(w, "  not testable here: {n} ({why})");
+            }
             match c.ranking.iter().find(|k| k.supported) {
                 Some(k) => {
                     let _ = writeln!(
@@ -535,6 +565,19 @@ impl Report {
                 }
                 None => {
                     let _ = writeln!(w, "\nno candidate effect is supported at this level.");
+                    if let Some(g) = &c.suggestion {
+                        let _ = writeln!(
+                            w,
+                            "but `{}` explains {} % of the residual variance and no candidate uses it: \
+                             write an effect on it, e.g. in effects.toml:",
+                            g.variable,
+                            num(100.0 * g.explained)
+                        );
+                        for l in g.template.lines() {
+                            let _ = writeln!(w, "    {l}");
+                        }
+                        let _ = writeln!(w, "  then run again with --effects effects.toml");
+                    }
                 }
             }
         }

@@ -16,8 +16,8 @@ use rand_distr::{Distribution, Normal};
 /// The experimental design and the true model.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Design {
-    /// Tools and their blade geometry. Default: `conventional` (4 blades, R = 120 mm) and
-    /// `modular` (4 blades, R = 90 mm).
+    /// Tools and their blade geometry. Default: `conventional` (4 blades, blade diameter
+    /// D0 = 240 mm) and `modular` (4 blades, D0 = 180 mm).
     pub tools: Vec<(String, ToolInputs)>,
     /// Blade (wedge) angles, degrees. Default 10, 25, 40, 55, 75.
     pub blade_angles_deg: Vec<f64>,
@@ -31,10 +31,10 @@ pub struct Design {
     pub blocks: usize,
     /// Relative noise SD of each force component. Default 0.05.
     pub noise_rel: f64,
-    /// True p (Pa). Default 2.5 MPa.
+    /// True p (Pa). Default 0.1 MPa (F_n = p·k·D0·d ≈ 30 N for D0 = 240 mm, d = 2.5 mm).
     pub p_pa: f64,
-    /// True τ (Pa). Default 1.2 MPa.
-    pub tau_pa: f64,
+    /// True τ, Pa·m^-½ (the D0 ≫ R branch of Eq. 5). Default 5e6 (F_t ≈ 12 N at d = 2.5 mm).
+    pub tau: f64,
     /// k (fixed, the model's default 0.5).
     pub k: f64,
     /// Stalk diameter, mm: mean, SD, clipped to [min, max]. Default 8, 1, 5.5, 11.
@@ -53,14 +53,14 @@ impl Default for Design {
                     "conventional".into(),
                     ToolInputs {
                         blades: 4.0,
-                        blade_radius_mm: 120.0,
+                        blade_diameter_mm: 240.0,
                     },
                 ),
                 (
                     "modular".into(),
                     ToolInputs {
                         blades: 4.0,
-                        blade_radius_mm: 90.0,
+                        blade_diameter_mm: 180.0,
                     },
                 ),
             ],
@@ -70,8 +70,8 @@ impl Default for Design {
             cuts_per_blade: 50,
             blocks: 1,
             noise_rel: 0.05,
-            p_pa: 2.5e6,
-            tau_pa: 1.2e6,
+            p_pa: 1.0e5,
+            tau: 5.0e6,
             k: 0.5,
             diameter_mm: (8.0, 1.0, 5.5, 11.0),
             moisture_pct: (85.0, 4.0, 72.0, 95.0),
@@ -109,11 +109,11 @@ impl Design {
 
     /// Model-file text equivalent to [`Design::model`].
     pub fn model_toml(&self) -> String {
-        let mut s = String::from("# The analytic model (Eq. 1–5) with the bench's tool geometry.\nmodel = \"analytic\"\n");
+        let mut s = String::from("# The analytic model (Eq. 1–5) with the bench's tool geometry: D0 is the blade diameter\n# (the study's definition), the stalk's size comes from the table's diameter_mm.\nmodel = \"analytic\"\n");
         for (name, t) in &self.tools {
             s.push_str(&format!(
-                "\n[tools.{name}]\nblades = {}\nblade_radius_mm = {}\n",
-                t.blades, t.blade_radius_mm
+                "\n[tools.{name}]\nblades = {}\nblade_diameter_mm = {}\n",
+                t.blades, t.blade_diameter_mm
             ));
         }
         s
@@ -192,7 +192,7 @@ pub fn generate(design: &Design, hidden: &[(Effect, Vec<f64>)], seed: u64) -> Re
     let effects: Vec<&Effect> = hidden.iter().map(|(e, _)| e).collect();
     let cache = BaseCache::new();
     let ev = Evaluator::new(model.as_ref(), &vars, &cache, &effects)?;
-    let mut theta = vec![design.p_pa, design.tau_pa, design.k];
+    let mut theta = vec![design.p_pa, design.tau, design.k];
     for (e, v) in hidden {
         if v.len() != e.params.len() {
             return Err(Error::param(
@@ -222,13 +222,14 @@ pub fn generate(design: &Design, hidden: &[(Effect, Vec<f64>)], seed: u64) -> Re
         let fr = pred[i * no] * (1.0 + noise.sample(&mut rng));
         let ft = pred[i * no + 1] * (1.0 + noise.sample(&mut rng));
         let fres = fr.hypot(ft);
-        let d0 = data
+        // The stalk's diameter: the edge reaches its mid-plane at the peak.
+        let stalk = data
             .vars
             .get(data.vars.index("diameter_mm").expect("column"), i)
             * 1e-3;
         let v = vars.get(speed, i);
-        let ttp = 0.5 * d0 / v * (1.0 + noise.sample(&mut rng));
-        let energy = 0.5 * fres * d0 * (1.0 + noise.sample(&mut rng));
+        let ttp = 0.5 * stalk / v * (1.0 + noise.sample(&mut rng));
+        let energy = 0.5 * fres * stalk * (1.0 + noise.sample(&mut rng));
         let n = row.len();
         row[n - 5] = format!("{}", round(fr, 4));
         row[n - 4] = format!("{}", round(ft, 4));

@@ -68,7 +68,7 @@ pub fn walkthrough(out_dir: &Path) -> Result<String> {
             let e = &r.error.overall;
             let _ = writeln!(
                 s,
-                "error: χ²/dof = {}, relative error {} % (step {}: χ²/dof = {})",
+                "misfit: χ²/dof = {}, relative error {} % (step {}: χ²/dof = {})",
                 num(e.chi2_dof),
                 num(100.0 * e.rel_rmse),
                 step - 1,

@@ -195,6 +195,72 @@ fn param_results(f: &Fitted, effects: &[&Effect]) -> Vec<ParamResult> {
         .collect()
 }
 
+/// Share of the residual variance above which a variable no candidate uses is worth an effect
+/// of its own (fraction).
+pub const SUGGEST_EXPLAINED: f64 = 0.2;
+
+/// When no candidate is supported but one variable explains a large share of the residuals
+/// and no tried candidate reads it: what to write (an effects-file template on that variable,
+/// centred on its mean, bounds ±2 over its range).
+fn suggest_effect(
+    covariates: &[crate::validate::VariableRank],
+    tried: &[&Effect],
+    alpha: f64,
+    vars: &Vars,
+    usable: &[bool],
+) -> Option<Suggestion> {
+    let top = covariates.first()?;
+    let r = &top.strongest;
+    if !(r.explained >= SUGGEST_EXPLAINED && r.p_holm < alpha) {
+        return None;
+    }
+    let group: Vec<&String> = std::iter::once(&top.variable)
+        .chain(top.aliases.iter())
+        .collect();
+    if tried
+        .iter()
+        .any(|e| e.variables.iter().any(|v| group.contains(&v)))
+    {
+        return None;
+    }
+    let v = &top.variable;
+    let i = vars.index(v)?;
+    let xs: Vec<f64> = (0..vars.n_rows)
+        .filter(|&r| usable[r])
+        .map(|r| vars.get(i, r))
+        .filter(|x| x.is_finite())
+        .collect();
+    let mean = xs.iter().sum::<f64>() / xs.len().max(1) as f64;
+    let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let range = hi - lo;
+    if !(range.is_finite() && range > 0.0) {
+        return None;
+    }
+    let sig = |x: f64| {
+        format!("{:.3}", x)
+            .trim_end_matches('0')
+            .trim_end_matches('.')
+            .to_string()
+    };
+    let bound = crate::validate::num(2.0 / range);
+    let name = format!("{v}_effect");
+    let template = format!(
+        "[effect.{name}]\n\
+         description = \"forces change linearly with {v}\"\n\
+         factor = \"1 + a * ({v} - {})\"\n\
+         on = [\"{}\"]\n\
+         params.a = {{ value = 0, lo = -{bound}, hi = {bound} }}\n",
+        sig(mean),
+        r.observable_pattern()
+    );
+    Some(Suggestion {
+        variable: v.clone(),
+        explained: r.explained,
+        template,
+    })
+}
+
 fn error_stats(points: &[&Point], r: &[f64], pred: &[f64], no: usize, k: usize) -> ErrorStats {
     let n = points.len();
     let chi2: f64 = r.iter().map(|v| v * v).sum();
@@ -589,6 +655,7 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
             }
         }
         let mut skipped = Vec::new();
+        let mut untestable = Vec::new();
         let mut tried: Vec<&Effect> = Vec::new();
         for e in pool {
             if opts
@@ -613,7 +680,29 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
                 skipped.push((e.name.clone(), m));
                 continue;
             }
+            // A variable that never changes in these rows cannot show its effect: the
+            // parameter would only trade off against the model's own.
+            let constant = e.variables.iter().find_map(|v| {
+                let i = vars.index(v)?;
+                let mut vals = (0..n).filter(|&r| usable[r]).map(|r| vars.get(i, r));
+                let first = vals.next()?;
+                vals.all(|x| x == first).then(|| {
+                    format!(
+                        "`{v}` is {} in every used row",
+                        crate::table::fmt_f64(first)
+                    )
+                })
+            });
+            if let Some(c) = constant {
+                untestable.push((e.name.clone(), c));
+                continue;
+            }
             if let Err(err) = e.bind(model, &vars) {
+                // A user's formula that does not bind is a mistake in the file (a typo in a
+                // column name), not a candidate to pass over.
+                if matches!(e.kind, crate::model::EffectKind::Formula(..)) {
+                    return Err(err);
+                }
                 skipped.push((e.name.clone(), err.to_string()));
                 continue;
             }
@@ -732,12 +821,19 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
         } else {
             "exact model for every fit".into()
         };
+        let suggestion = if ranking.iter().any(|c| c.supported) {
+            None
+        } else {
+            suggest_effect(&covariates, &tried, opts.alpha, &vars, &usable)
+        };
         Some(CandidateSummary {
             folds: opts.folds,
             alpha: opts.alpha,
             base_cv,
             ranking,
             skipped,
+            untestable,
+            suggestion,
             strategy,
         })
     } else {
@@ -767,6 +863,7 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
             observables: obs.clone(),
             reported_not_fitted: not_fitted.iter().map(|s| s.to_string()).collect(),
             unmeasured_predictions: unmeasured,
+            filtered_out: Vec::new(),
         },
         noise,
         fit: FitSummary {
@@ -785,6 +882,7 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
         covariates,
         candidates,
         model_evaluations: (cache.evaluations(), cache.hits()),
+        model_notes: model.notes(),
         warnings,
         plots: Vec::new(),
     };
