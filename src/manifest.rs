@@ -29,6 +29,8 @@ pub struct Manifest {
     /// The folder manifest paths are relative to.
     pub dir: PathBuf,
     index: HashMap<PathBuf, usize>,
+    /// Per row: the file it was read from and its 1-based line (several manifests merged).
+    origin: Vec<(PathBuf, usize)>,
 }
 
 /// An absolute, lexically normalised form of `p` (canonical when the file exists), for matching.
@@ -75,7 +77,71 @@ impl Manifest {
                 ));
             }
         }
-        Ok(Manifest { table, dir, index })
+        let origin = (0..table.rows.len())
+            .map(|i| (path.to_path_buf(), i + 2))
+            .collect();
+        Ok(Manifest {
+            table,
+            dir,
+            index,
+            origin,
+        })
+    }
+
+    /// Several manifests as one (e.g. two `synth` folders): the union of their columns (a
+    /// column one lacks is empty in its rows), every `path` resolved against its own
+    /// manifest's folder. A file listed in two manifests is an error naming both lines.
+    pub fn merge(parts: Vec<Manifest>) -> Result<Manifest> {
+        if parts.len() == 1 {
+            return Ok(parts.into_iter().next().expect("one"));
+        }
+        let mut columns: Vec<String> = Vec::new();
+        for p in &parts {
+            for c in &p.table.columns {
+                if !columns.contains(c) {
+                    columns.push(c.clone());
+                }
+            }
+        }
+        let mut table = Table::new(columns.iter().map(String::as_str));
+        table.path = parts.first().and_then(|p| p.table.path.clone());
+        let pc = table.col("path").expect("every manifest has one");
+        let mut index = HashMap::new();
+        let mut origin: Vec<(PathBuf, usize)> = Vec::new();
+        for p in &parts {
+            for i in 0..p.table.rows.len() {
+                let mut row: Vec<String> = columns
+                    .iter()
+                    .map(|c| p.table.get(i, c).unwrap_or("").to_string())
+                    .collect();
+                let full = p.dir.join(&row[pc]);
+                let key = normalise(&full);
+                let here = p.origin[i].clone();
+                if let Some(prev) = index.insert(key, origin.len()) {
+                    let (f, l) = &origin[prev];
+                    return Err(Error::parse(
+                        &here.0,
+                        Some(here.1),
+                        format!("`{}` is also listed in {} line {l}", row[pc], f.display()),
+                    ));
+                }
+                row[pc] = full.to_string_lossy().into_owned();
+                table.rows.push(row);
+                origin.push(here);
+            }
+        }
+        Ok(Manifest {
+            table,
+            dir: PathBuf::new(),
+            index,
+            origin,
+        })
+    }
+
+    /// Where row `row` came from: its file and 1-based line.
+    pub fn origin(&self, row: usize) -> (&Path, usize) {
+        let (p, l) = &self.origin[row];
+        (p, *l)
     }
 
     /// The row for input file `file`, if listed.
@@ -122,10 +188,11 @@ impl Manifest {
         };
         let cell = &self.table.rows[row][c];
         crate::table::parse_cell(cell).map_err(|_| {
+            let (file, line) = self.origin(row);
             Error::column(
-                self.table.path.as_deref(),
+                Some(file),
                 column,
-                format!("line {}: `{cell}` is not a number", row + 2),
+                format!("line {line}: `{cell}` is not a number"),
             )
         })
     }
@@ -144,13 +211,11 @@ impl Manifest {
                     || c <= a
                     || d <= b
                 {
+                    let (file, line) = self.origin(row);
                     return Err(Error::column(
-                        self.table.path.as_deref(),
+                        Some(file),
                         "crop_x0..crop_y1",
-                        format!(
-                            "line {}: need whole pixels with x0 < x1 and y0 < y1",
-                            row + 2
-                        ),
+                        format!("line {line}: need whole pixels with x0 < x1 and y0 < y1"),
                     ));
                 }
                 Ok(Some(crate::section::CropBox {
@@ -161,11 +226,14 @@ impl Manifest {
                 }))
             }
             [None, None, None, None] => Ok(None),
-            _ => Err(Error::column(
-                self.table.path.as_deref(),
-                "crop_x0..crop_y1",
-                format!("line {}: give all four crop columns or none", row + 2),
-            )),
+            _ => {
+                let (file, line) = self.origin(row);
+                Err(Error::column(
+                    Some(file),
+                    "crop_x0..crop_y1",
+                    format!("line {line}: give all four crop columns or none"),
+                ))
+            }
         }
     }
 

@@ -23,6 +23,15 @@ pub struct CompareArgs {
     /// Compare every pair of groups instead of each group with the reference.
     #[arg(long, conflicts_with = "reference")]
     pub all_pairs: bool,
+    /// Compare only the rows where EXPR holds: `COLUMN OP VALUE` clauses joined by `&&`, OP one
+    /// of == != < <= > >= (e.g. "h3_oblique == false", "qc == ok"). Repeatable (all must hold).
+    #[arg(long = "where", value_name = "EXPR")]
+    pub filter: Vec<String>,
+    /// Column naming the experimental unit: rows sharing it within a group are averaged into
+    /// one sample before testing (`none`: test rows). Default: cut_id; else sample or
+    /// cut_index when rows of a group share it as views of one cut (see docs/workbench.md).
+    #[arg(long, value_name = "COLUMN|none")]
+    pub unit: Option<String>,
     /// Bootstrap resamples per comparison.
     #[arg(long, default_value_t = 10_000)]
     pub resamples: usize,
@@ -71,8 +80,13 @@ impl CompareArgs {
             all_pairs: self.all_pairs,
             resamples: self.resamples,
             seed: self.seed,
+            filters: self.filter,
+            unit: self.unit,
             ..CompareConfig::default()
         };
+        for f in &config.filters {
+            cutface::stats::RowFilter::parse(f, "--where")?;
+        }
         config.validate()?;
         Ok(Compare {
             table: self.table,

@@ -100,9 +100,10 @@ pub struct ScoreArgs {
     /// none, the manifest's paths are scored.
     inputs: Vec<PathBuf>,
     /// Manifest CSV: `path` (relative to the manifest's folder) plus condition columns, carried
-    /// into the scores table.
+    /// into the scores table. Repeatable: several manifests (e.g. two synth folders) are read
+    /// as one, the union of their columns.
     #[arg(long)]
-    manifest: Option<PathBuf>,
+    manifest: Vec<PathBuf>,
     /// Write the scores table as CSV here (default: print it to stdout).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -167,13 +168,22 @@ pub fn run(a: ScoreArgs) -> anyhow::Result<ExitCode> {
             anyhow::bail!("--um-per-px must be a positive number, got {u}");
         }
     }
-    if a.inputs.is_empty() && a.manifest.is_none() {
+    if a.inputs.is_empty() && a.manifest.is_empty() {
         anyhow::bail!("nothing to score: give image files or folders, or --manifest");
     }
     let pool = pool(a.threads)?;
 
     // Phase 2: resolve files.
-    let manifest = a.manifest.as_deref().map(Manifest::read).transpose()?;
+    let manifest = if a.manifest.is_empty() {
+        None
+    } else {
+        let parts = a
+            .manifest
+            .iter()
+            .map(|p| Manifest::read(p))
+            .collect::<cutface::Result<Vec<_>>>()?;
+        Some(Manifest::merge(parts)?)
+    };
     let inputs = if a.inputs.is_empty() {
         batch::collect_inputs(&manifest.as_ref().unwrap().paths())
     } else {
@@ -202,9 +212,10 @@ pub fn run(a: ScoreArgs) -> anyhow::Result<ExitCode> {
             .filter(|r| m.lookup(std::path::Path::new(&r.path)).is_none())
             .count();
         if unmatched > 0 && !a.quiet {
+            let names: Vec<String> = a.manifest.iter().map(|p| p.display().to_string()).collect();
             eprintln!(
                 "cutface: warning: {unmatched} image(s) are not listed in {}",
-                m.table.path.as_ref().unwrap().display()
+                names.join(", ")
             );
         }
         let scored: std::collections::HashSet<_> = rows

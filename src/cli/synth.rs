@@ -64,7 +64,8 @@ pub struct SynthArgs {
     /// File-name prefix of the sections.
     #[arg(long, default_value = "s")]
     prefix: String,
-    /// Value of a `group` column in the manifest (e.g. the tool).
+    /// Value of the manifest's `tool` column (what `compare` groups by) and of a `group` column
+    /// with the same value.
     #[arg(long)]
     group: Option<String>,
 }
@@ -129,6 +130,7 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
             Ok(vec![
                 path.file_name().unwrap().to_string_lossy().into_owned(),
                 a.group.clone().unwrap_or_default(),
+                a.group.clone().unwrap_or_default(),
                 fmt_f64(t.um_per_px),
                 fmt_f64(t.ra_c_px),
                 fmt_f64(t.ra_c_um),
@@ -141,6 +143,7 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
         .collect();
     let mut table = Table::new([
         "path",
+        "tool",
         "group",
         "um_per_px",
         "true_ra_c_px",
@@ -154,10 +157,12 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
         table.rows.push(r?);
     }
     if a.group.is_none() {
-        let g = table.col("group").unwrap();
-        table.columns.remove(g);
-        for r in &mut table.rows {
-            r.remove(g);
+        for name in ["group", "tool"] {
+            let g = table.col(name).unwrap();
+            table.columns.remove(g);
+            for r in &mut table.rows {
+                r.remove(g);
+            }
         }
     }
     table.write_csv(&a.out.join("manifest.csv"))?;

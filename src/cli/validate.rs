@@ -48,6 +48,10 @@ pub struct ValidateArgs {
     /// (a derived one, e.g. the resultant, is reported but not fitted).
     #[arg(long, value_name = "COLUMN")]
     observable: Vec<String>,
+    /// Use only the rows where EXPR holds (`COLUMN OP VALUE` clauses joined by `&&`, e.g.
+    /// "qc == ok"); repeatable, all must hold.
+    #[arg(long = "where", value_name = "EXPR")]
+    filter: Vec<String>,
     /// Folds of the cross-validation.
     #[arg(long, default_value_t = 5)]
     folds: usize,
@@ -110,6 +114,9 @@ fn check(a: &ValidateArgs) -> anyhow::Result<()> {
     if a.threads == Some(0) {
         bail!("--threads: must be at least 1");
     }
+    for f in &a.filter {
+        cutface::stats::RowFilter::parse(f, "--where")?;
+    }
     Ok(())
 }
 
@@ -144,14 +151,23 @@ fn as_flags(e: cutface::Error) -> cutface::Error {
 }
 
 /// Phase 2: resolve files into the library configuration.
-fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options)> {
+fn resolve(
+    a: &ValidateArgs,
+) -> anyhow::Result<(Dataset, ModelSpec, Options, Vec<(String, usize)>)> {
     let measured = a.measured.as_ref().expect("required by clap");
     let roles = Roles {
         conditions: (!a.condition.is_empty()).then(|| a.condition.clone()),
         covariates: (!a.covariate.is_empty()).then(|| a.covariate.clone()),
         observables: None,
     };
-    let data = Dataset::read(measured, &roles)?;
+    let mut table = cutface::table::Table::read_csv(measured)?;
+    let mut filtered_out = Vec::new();
+    for f in &a.filter {
+        let (t, dropped) = cutface::stats::RowFilter::parse(f, "--where")?.apply(&table)?;
+        filtered_out.push((f.clone(), dropped));
+        table = t;
+    }
+    let data = Dataset::from_table(&table, &roles)?;
     let mut spec = match a.model.as_str() {
         "analytic" => ModelSpec::analytic(),
         m if m.starts_with("table:") => ModelSpec::table(std::path::Path::new(&m[6..]))?,
@@ -178,7 +194,7 @@ fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options)> {
         observables: (!a.observable.is_empty()).then(|| a.observable.clone()),
         ..Options::default()
     };
-    Ok((data, spec, opts))
+    Ok((data, spec, opts, filtered_out))
 }
 
 pub fn run(a: ValidateArgs) -> anyhow::Result<ExitCode> {
@@ -209,10 +225,11 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<ExitCode> {
         }
         return Ok(ExitCode::SUCCESS);
     }
-    let (data, spec, opts) = resolve(&a)?;
+    let (data, spec, opts, filtered_out) = resolve(&a)?;
     let mut run = validate(&data, &spec, &opts)
         .map_err(as_flags)
         .context("validate")?;
+    run.report.data.filtered_out = filtered_out;
     if !a.no_plots {
         for p in save_plots(&run, &a.out, &a.plot_format)? {
             run.report.plots.push(p.display().to_string());

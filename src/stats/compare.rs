@@ -6,6 +6,7 @@ use super::bootstrap::{bootstrap_means, MeanBootstrap};
 use super::brown_forsythe::{brown_forsythe, FTest};
 use super::describe::{summarize, Descriptives};
 use super::failure::{failure_report, FailureReport};
+use super::filter::{aggregate_units, detect_unit, RowFilter, Units};
 use super::format::fmt_p;
 use super::grouping::{group_rows, pairs, CompareConfig, Grouping};
 use super::hedges::{hedges_g, HedgesG};
@@ -77,6 +78,9 @@ pub struct GroupSummary {
     /// The values, for plots (not written to JSON).
     #[serde(skip)]
     pub values: Vec<f64>,
+    /// The table row of each value (not written to JSON).
+    #[serde(skip)]
+    pub rows: Vec<usize>,
 }
 
 /// One group compared with a reference group on one metric (`group` minus `reference`).
@@ -142,6 +146,10 @@ pub struct CompareReport {
     pub reference_is_default: bool,
     /// Rows left out because a `by` cell is empty.
     pub ungrouped_rows: usize,
+    /// Rows left out by each row filter (`filters`), in order.
+    pub filtered_out: Vec<(String, usize)>,
+    /// The experimental unit, when rows were aggregated to units.
+    pub units: Option<Units>,
     /// One entry per metric.
     pub metrics: Vec<MetricReport>,
     /// Failure-mode rates, when the table has failure-mode columns.
@@ -196,6 +204,36 @@ pub fn unit_of(column: &str) -> Option<&'static str> {
 /// that does not exist — each message names the column or group.
 pub fn compare(table: &Table, cfg: &CompareConfig) -> Result<CompareReport> {
     cfg.validate()?;
+    let mut current = std::borrow::Cow::Borrowed(table);
+    let mut filtered_out = Vec::new();
+    for f in &cfg.filters {
+        let (t, dropped) = RowFilter::parse(f, "where")?.apply(&current)?;
+        filtered_out.push((f.clone(), dropped));
+        current = std::borrow::Cow::Owned(t);
+    }
+    let mut unit_warning = None;
+    let grouping = group_rows(&current, &cfg.by)?;
+    let unit = match cfg.unit.as_deref() {
+        Some("none") => None,
+        Some(u) => Some((u.to_string(), false)),
+        None => {
+            let (u, w) = detect_unit(&current, &grouping.of_row);
+            unit_warning = w;
+            u.map(|u| (u, true))
+        }
+    };
+    let mut units = None;
+    if let Some((u, detected)) = unit {
+        let agg = aggregate_units(&current, &u, &grouping.of_row)?;
+        units = Some(Units {
+            column: u,
+            detected,
+            rows: current.rows.len(),
+            units: agg.rows.len(),
+        });
+        current = std::borrow::Cow::Owned(agg);
+    }
+    let table: &Table = &current;
     let path = table.path.as_deref();
     let grouping = group_rows(table, &cfg.by)?;
     let names = &grouping.names;
@@ -257,6 +295,7 @@ pub fn compare(table: &Table, cfg: &CompareConfig) -> Result<CompareReport> {
     apply_holm(&mut metrics);
     for m in &metrics {
         comparison_notes(m, cfg.alpha, &mut notes);
+        flagged_notes(table, m, cfg.alpha, &mut notes);
     }
     let failure = failure_report(table, &grouping, &pair_idx, cfg, &mut notes)?;
     let failed: usize = groups.iter().map(|g| g.failed).sum();
@@ -274,6 +313,28 @@ pub fn compare(table: &Table, cfg: &CompareConfig) -> Result<CompareReport> {
             ),
         );
     }
+    if let Some(w) = unit_warning {
+        notes.insert(0, format!("{w}."));
+    }
+    if let Some(u) = &units {
+        if u.units < u.rows {
+            notes.insert(
+                0,
+                format!(
+                    "rows averaged to one value per `{}` within each group{}: {} rows → {} \
+                     experimental units, and the tests count units (a failure mode counts when \
+                     any row of a unit shows it; --unit none tests rows).",
+                    u.column,
+                    if u.detected { " (detected)" } else { "" },
+                    u.rows,
+                    u.units
+                ),
+            );
+        }
+    }
+    for (f, dropped) in filtered_out.iter().rev() {
+        notes.insert(0, format!("--where `{f}`: {dropped} row(s) left out."));
+    }
     if ungrouped_rows > 0 {
         notes.insert(
             0,
@@ -289,6 +350,8 @@ pub fn compare(table: &Table, cfg: &CompareConfig) -> Result<CompareReport> {
         reference: reference.map(|r| names[r].clone()),
         reference_is_default: cfg.reference.is_none() && reference.is_some(),
         ungrouped_rows,
+        filtered_out,
+        units,
         metrics,
         failure,
         notes,
@@ -308,13 +371,22 @@ fn metric_report(
     let column = table.f64_column(metric)?;
     let k = grouping.names.len();
     let mut values: Vec<Vec<f64>> = vec![Vec::new(); k];
+    let mut rows: Vec<Vec<usize>> = vec![Vec::new(); k];
     let mut missing = vec![0usize; k];
-    for ((v, g), failed) in column.iter().zip(&grouping.of_row).zip(&grouping.failed) {
+    for (i, ((v, g), failed)) in column
+        .iter()
+        .zip(&grouping.of_row)
+        .zip(&grouping.failed)
+        .enumerate()
+    {
         let (Some(g), false) = (g, failed) else {
             continue;
         };
         match v {
-            Some(x) => values[*g].push(*x),
+            Some(x) => {
+                values[*g].push(*x);
+                rows[*g].push(i);
+            }
             None => missing[*g] += 1,
         }
     }
@@ -340,7 +412,7 @@ fn metric_report(
         ));
     }
     let mut groups = Vec::with_capacity(k);
-    for ((name, v), miss) in grouping.names.iter().zip(&values).zip(&missing) {
+    for (((name, v), miss), rows) in grouping.names.iter().zip(&values).zip(&missing).zip(rows) {
         let summary = summarize(v, cfg.level)?;
         if summary.sd == 0.0 {
             notes.push(format!(
@@ -359,6 +431,7 @@ fn metric_report(
             missing: *miss,
             shapiro: Outcome::from_result(shapiro_wilk(v)),
             values: v.clone(),
+            rows,
         });
     }
     // Each comparison has its own random stream, so running them in parallel changes nothing
@@ -490,6 +563,131 @@ fn comparison_notes(m: &MetricReport, alpha: f64, notes: &mut Vec<String>) {
                     fmt_p(h)
                 ));
             }
+        }
+    }
+}
+
+/// Rows far from their group: |x − median| > 3.5 × 1.4826 × MAD (a robust z above 3.5).
+fn outliers(g: &GroupSummary) -> Vec<(usize, f64)> {
+    let med = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        }
+    };
+    let m = med(&mut g.values.clone());
+    let mad = med(&mut g.values.iter().map(|x| (x - m).abs()).collect()) * 1.4826;
+    if !(mad.is_finite() && mad > 0.0) {
+        return Vec::new();
+    }
+    g.values
+        .iter()
+        .zip(&g.rows)
+        .filter(|(x, _)| ((*x - m) / mad).abs() > 3.5)
+        .map(|(x, r)| (*r, *x))
+        .collect()
+}
+
+fn truthy(s: &str) -> bool {
+    matches!(s.trim().to_ascii_lowercase().as_str(), "true" | "yes" | "1")
+}
+
+/// Where a disagreement between Welch and Mann–Whitney, or a large spread, comes from: the
+/// rows far from their group, named with their flags; and, for the study's Ra_c with oblique
+/// cuts (H3) among the rows, the tilt-removed metric and the filter to try.
+fn flagged_notes(table: &Table, m: &MetricReport, alpha: f64, notes: &mut Vec<String>) {
+    let metric = &m.metric;
+    let sample = table.col("sample");
+    let h3 = table.col("h3_oblique");
+    let qc = table.col("qc");
+    let disagree = m.comparisons.iter().any(|c| {
+        matches!((c.welch.ok(), c.mann_whitney.ok()), (Some(w), Some(u)) if (w.p < alpha) != (u.p < alpha))
+    });
+    let mut named = Vec::new();
+    for g in &m.groups {
+        let wide = g.summary.mean != 0.0 && g.summary.sd / g.summary.mean.abs() > 0.5;
+        if !(disagree || wide) {
+            continue;
+        }
+        let out = outliers(g);
+        if out.is_empty() {
+            continue;
+        }
+        let list: Vec<String> = out
+            .iter()
+            .take(6)
+            .map(|&(r, x)| {
+                let row = &table.rows[r];
+                let name = sample
+                    .map(|s| row[s].clone())
+                    .unwrap_or_else(|| format!("row {}", r + 2));
+                let mut flags = Vec::new();
+                if h3.is_some_and(|c| truthy(&row[c])) {
+                    flags.push("H3 oblique".to_string());
+                }
+                if let Some(c) = qc {
+                    if !row[c].trim().is_empty() && row[c].trim() != "ok" {
+                        flags.push(format!("qc {}", row[c].trim()));
+                    }
+                }
+                let flags = if flags.is_empty() {
+                    String::new()
+                } else {
+                    format!(" [{}]", flags.join(", "))
+                };
+                format!(
+                    "{name} = {}{flags}",
+                    crate::table::fmt_f64((x * 1e3).round() / 1e3)
+                )
+            })
+            .collect();
+        let why = if disagree {
+            "drive the disagreement between Welch and Mann–Whitney"
+        } else {
+            "make its SD large"
+        };
+        notes.push(format!(
+            "{metric}: in group `{}`, {} row(s) far from the rest (robust z > 3.5) {why}: {}{}.",
+            g.group,
+            out.len(),
+            list.join(", "),
+            if out.len() > 6 { ", …" } else { "" }
+        ));
+        named.extend(out.iter().map(|o| o.0));
+    }
+    // The study's Ra_c is measured about the mean height, so a tilted (oblique) face adds its
+    // slope to the roughness.
+    if let (true, Some(c)) = (metric.starts_with("ra_c_") && !metric.contains("line"), h3) {
+        let used: Vec<usize> = m
+            .groups
+            .iter()
+            .flat_map(|g| g.rows.iter().copied())
+            .collect();
+        let n_h3 = used.iter().filter(|&&r| truthy(&table.rows[r][c])).count();
+        if n_h3 > 0 {
+            let line = if metric.ends_with("_um") {
+                "ra_c_line_um"
+            } else {
+                "ra_c_line_px"
+            };
+            let have = table.col(line).is_some();
+            notes.push(format!(
+                "{metric}: {n_h3} row(s) are oblique cuts (h3_oblique = true{}); the study's Ra_c \
+                 includes their tilt. {}or leave them out: --where \"h3_oblique == false\".",
+                if named.iter().any(|&r| truthy(&table.rows[r][c])) {
+                    ", among the rows named above"
+                } else {
+                    ""
+                },
+                if have {
+                    format!("Compare the tilt-removed metric (--metric {line}), ")
+                } else {
+                    String::new()
+                }
+            ));
         }
     }
 }

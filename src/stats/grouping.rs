@@ -30,6 +30,13 @@ pub struct CompareConfig {
     pub seed: u64,
     /// Significance level used only for the plain-language notes (fraction). Default: 0.05.
     pub alpha: f64,
+    /// Row filters (`COLUMN OP VALUE`, see [`super::RowFilter`]); a row is compared when it
+    /// passes every one. Default: empty.
+    pub filters: Vec<String>,
+    /// Column naming the experimental unit: rows sharing a value within a group are averaged
+    /// into one sample before any test; `none` tests rows as they are. Default: None, meaning
+    /// detected (see [`super::detect_unit`]).
+    pub unit: Option<String>,
 }
 
 impl Default for CompareConfig {
@@ -43,6 +50,8 @@ impl Default for CompareConfig {
             resamples: 10_000,
             seed: 1,
             alpha: 0.05,
+            filters: Vec::new(),
+            unit: None,
         }
     }
 }
@@ -186,7 +195,7 @@ mod tests {
                 doc.clear();
             }
         }
-        assert_eq!(checked, 8);
+        assert_eq!(checked, 10);
     }
 
     #[test]

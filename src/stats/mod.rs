@@ -24,6 +24,7 @@ mod compare;
 mod describe;
 pub mod dist;
 mod failure;
+mod filter;
 mod format;
 mod grouping;
 mod hedges;
@@ -43,6 +44,7 @@ pub use describe::{mean, quantile_sorted, sorted, summarize, variance, Descripti
 pub use failure::{
     FailureMode, FailureReport, GroupRate, ModeReport, RateComparison, FAILURE_MODES,
 };
+pub use filter::{aggregate_units, detect_unit, RowFilter, Units, UNIT_COLUMNS};
 pub use format::fmt_p;
 pub use grouping::CompareConfig;
 pub use hedges::{hedges_g, hedges_j, HedgesG};

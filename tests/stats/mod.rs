@@ -4,3 +4,4 @@
 mod cli;
 mod crosscheck;
 mod reference;
+mod units;
