@@ -150,10 +150,11 @@ fn as_flags(e: cutface::Error) -> cutface::Error {
     }
 }
 
+/// Each `--where` filter and the rows it left out.
+type Filtered = Vec<(String, usize)>;
+
 /// Phase 2: resolve files into the library configuration.
-fn resolve(
-    a: &ValidateArgs,
-) -> anyhow::Result<(Dataset, ModelSpec, Options, Vec<(String, usize)>)> {
+fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options, Filtered)> {
     let measured = a.measured.as_ref().expect("required by clap");
     let roles = Roles {
         conditions: (!a.condition.is_empty()).then(|| a.condition.clone()),
