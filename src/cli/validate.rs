@@ -3,7 +3,8 @@
 use anyhow::{bail, Context};
 use clap::Args;
 use cutface::model::{load_effects_file, ModelSpec};
-use cutface::validate::{history, save_plots, validate, Dataset, NoiseSpec, Options, Roles};
+use cutface::plot::save_plots;
+use cutface::validate::{history, validate, Dataset, NoiseSpec, Options, Roles};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -47,6 +48,10 @@ pub struct ValidateArgs {
     /// (a derived one, e.g. the resultant, is reported but not fitted).
     #[arg(long, value_name = "COLUMN")]
     observable: Vec<String>,
+    /// Use only the rows where EXPR holds (`COLUMN OP VALUE` clauses joined by `&&`, e.g.
+    /// "qc == ok"); repeatable, all must hold.
+    #[arg(long = "where", value_name = "EXPR")]
+    filter: Vec<String>,
     /// Folds of the cross-validation.
     #[arg(long, default_value_t = 5)]
     folds: usize,
@@ -109,18 +114,61 @@ fn check(a: &ValidateArgs) -> anyhow::Result<()> {
     if a.threads == Some(0) {
         bail!("--threads: must be at least 1");
     }
+    for f in &a.filter {
+        cutface::stats::RowFilter::parse(f, "--where")?;
+    }
     Ok(())
 }
 
+/// The flag of a library parameter key (the library names its own keys, `folds`, `alpha`,
+/// `with: NAME`; the user typed flags).
+fn flag_of(key: &str) -> Option<String> {
+    let (head, tail) = key.split_once(": ").unwrap_or((key, ""));
+    let flag = match head {
+        "folds" => "--folds",
+        "alpha" => "--level",
+        "with" => "--with",
+        "observables" => "--observable",
+        "candidates" => "--candidate",
+        _ => return None,
+    };
+    Some(if tail.is_empty() {
+        flag.to_string()
+    } else {
+        format!("{flag} {tail}")
+    })
+}
+
+/// A library error with its parameter key replaced by the CLI flag that sets it.
+fn as_flags(e: cutface::Error) -> cutface::Error {
+    match e {
+        cutface::Error::Param { key, msg } => match flag_of(&key) {
+            Some(flag) => cutface::Error::Param { key: flag, msg },
+            None => cutface::Error::Param { key, msg },
+        },
+        other => other,
+    }
+}
+
+/// Each `--where` filter and the rows it left out.
+type Filtered = Vec<(String, usize)>;
+
 /// Phase 2: resolve files into the library configuration.
-fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options)> {
+fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options, Filtered)> {
     let measured = a.measured.as_ref().expect("required by clap");
     let roles = Roles {
         conditions: (!a.condition.is_empty()).then(|| a.condition.clone()),
         covariates: (!a.covariate.is_empty()).then(|| a.covariate.clone()),
         observables: None,
     };
-    let data = Dataset::read(measured, &roles)?;
+    let mut table = cutface::table::Table::read_csv(measured)?;
+    let mut filtered_out = Vec::new();
+    for f in &a.filter {
+        let (t, dropped) = cutface::stats::RowFilter::parse(f, "--where")?.apply(&table)?;
+        filtered_out.push((f.clone(), dropped));
+        table = t;
+    }
+    let data = Dataset::from_table(&table, &roles)?;
     let mut spec = match a.model.as_str() {
         "analytic" => ModelSpec::analytic(),
         m if m.starts_with("table:") => ModelSpec::table(std::path::Path::new(&m[6..]))?,
@@ -130,7 +178,7 @@ fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options)> {
         spec.add_user_effects(load_effects_file(f)?)?;
     }
     for w in &a.with {
-        spec.effect(w)?;
+        spec.effect(w).map_err(as_flags)?;
     }
     let opts = Options {
         with: a.with.clone(),
@@ -147,7 +195,7 @@ fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options)> {
         observables: (!a.observable.is_empty()).then(|| a.observable.clone()),
         ..Options::default()
     };
-    Ok((data, spec, opts))
+    Ok((data, spec, opts, filtered_out))
 }
 
 pub fn run(a: ValidateArgs) -> anyhow::Result<ExitCode> {
@@ -171,15 +219,18 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<ExitCode> {
         }
         if !entries.is_empty() && !a.no_plots {
             let p = a.out.join(format!("history.{}", a.plot_format));
-            history::plot(&entries, &p)?;
+            cutface::plot::save_history_plot(&entries, &p)?;
             if !a.json {
                 println!("wrote {}", p.display());
             }
         }
         return Ok(ExitCode::SUCCESS);
     }
-    let (data, spec, opts) = resolve(&a)?;
-    let mut run = validate(&data, &spec, &opts).context("validate")?;
+    let (data, spec, opts, filtered_out) = resolve(&a)?;
+    let mut run = validate(&data, &spec, &opts)
+        .map_err(as_flags)
+        .context("validate")?;
+    run.report.data.filtered_out = filtered_out;
     if !a.no_plots {
         for p in save_plots(&run, &a.out, &a.plot_format)? {
             run.report.plots.push(p.display().to_string());

@@ -4,8 +4,11 @@
 
 use super::bootstrap::{bootstrap_means, MeanBootstrap};
 use super::brown_forsythe::{brown_forsythe, FTest};
-use super::describe::{summarize, Summary};
+use super::describe::{summarize, Descriptives};
 use super::failure::{failure_report, FailureReport};
+use super::filter::{aggregate_units, detect_unit, RowFilter, Units};
+use super::format::fmt_p;
+use super::grouping::{group_rows, pairs, CompareConfig, Grouping};
 use super::hedges::{hedges_g, HedgesG};
 use super::holm::holm;
 use super::mann_whitney::{mann_whitney, MannWhitney};
@@ -17,81 +20,6 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::Serialize;
-
-/// What to compare and how. Every field's default is given in its doc; `Default` implements
-/// them.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct CompareConfig {
-    /// Columns whose values define the groups (one or more; several are joined with `/` into
-    /// one label such as `modular/30`). Default: `["tool"]`.
-    pub by: Vec<String>,
-    /// Numeric columns to compare. Default: empty, meaning `ra_c_um`, or `ra_c_px` when the
-    /// table has no calibrated values.
-    pub metrics: Vec<String>,
-    /// The reference group's label; every other group is compared with it. Default: `None`,
-    /// meaning the first group in table order (unless `all_pairs`).
-    pub reference: Option<String>,
-    /// Compare every pair of groups (the earlier group in table order acts as the reference of
-    /// a pair, unless it involves `reference`). Default: `false`.
-    pub all_pairs: bool,
-    /// Confidence level of every interval (fraction). Default: 0.95.
-    pub level: f64,
-    /// Bootstrap resamples per comparison. Default: 10 000.
-    pub resamples: usize,
-    /// Seed of the bootstrap random stream. Default: 1.
-    pub seed: u64,
-    /// Significance level used only for the plain-language notes (fraction). Default: 0.05.
-    pub alpha: f64,
-}
-
-impl Default for CompareConfig {
-    fn default() -> Self {
-        CompareConfig {
-            by: vec!["tool".into()],
-            metrics: Vec::new(),
-            reference: None,
-            all_pairs: false,
-            level: 0.95,
-            resamples: 10_000,
-            seed: 1,
-            alpha: 0.05,
-        }
-    }
-}
-
-impl CompareConfig {
-    /// Checks the configuration on its own (no table needed).
-    pub fn validate(&self) -> Result<()> {
-        if self.by.is_empty() || self.by.iter().any(|c| c.trim().is_empty()) {
-            return Err(Error::param(
-                "by",
-                "give at least one non-empty column name",
-            ));
-        }
-        if !(self.level > 0.5 && self.level < 1.0) {
-            return Err(Error::param(
-                "level",
-                format!("{} is not a confidence level in (0.5, 1)", self.level),
-            ));
-        }
-        if !(self.alpha > 0.0 && self.alpha < 0.5) {
-            return Err(Error::param(
-                "alpha",
-                format!("{} is not a significance level in (0, 0.5)", self.alpha),
-            ));
-        }
-        if self.resamples < 1000 {
-            return Err(Error::param(
-                "resamples",
-                format!(
-                    "{} bootstrap resamples are too few (at least 1000)",
-                    self.resamples
-                ),
-            ));
-        }
-        Ok(())
-    }
-}
 
 /// A statistic, or why it could not be computed for these data (never a NaN).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -142,7 +70,7 @@ pub struct GroupSummary {
     pub group: String,
     /// Descriptive statistics.
     #[serde(flatten)]
-    pub summary: Summary,
+    pub summary: Descriptives,
     /// Rows of the group (not failed) with an empty cell in this metric.
     pub missing: usize,
     /// Shapiro–Wilk test of normality for this group.
@@ -150,6 +78,9 @@ pub struct GroupSummary {
     /// The values, for plots (not written to JSON).
     #[serde(skip)]
     pub values: Vec<f64>,
+    /// The table row of each value (not written to JSON).
+    #[serde(skip)]
+    pub rows: Vec<usize>,
 }
 
 /// One group compared with a reference group on one metric (`group` minus `reference`).
@@ -215,70 +146,16 @@ pub struct CompareReport {
     pub reference_is_default: bool,
     /// Rows left out because a `by` cell is empty.
     pub ungrouped_rows: usize,
+    /// Rows left out by each row filter (`filters`), in order.
+    pub filtered_out: Vec<(String, usize)>,
+    /// The experimental unit, when rows were aggregated to units.
+    pub units: Option<Units>,
     /// One entry per metric.
     pub metrics: Vec<MetricReport>,
     /// Failure-mode rates, when the table has failure-mode columns.
     pub failure: Option<FailureReport>,
     /// Plain-language notes: where the data cannot support a claim, which test to trust.
     pub notes: Vec<String>,
-}
-
-/// The rows of a table sorted into groups.
-pub(crate) struct Grouping {
-    /// Group labels in table order.
-    pub names: Vec<String>,
-    /// For each row, its group index (`None`: empty `by` cell).
-    pub of_row: Vec<Option<usize>>,
-    /// For each row, whether it has `status = failed`.
-    pub failed: Vec<bool>,
-}
-
-fn group_rows(table: &Table, by: &[String]) -> Result<Grouping> {
-    let cols = by
-        .iter()
-        .map(|c| table.require(c))
-        .collect::<Result<Vec<_>>>()?;
-    let status = table.col("status");
-    let mut names: Vec<String> = Vec::new();
-    let mut of_row = Vec::with_capacity(table.rows.len());
-    let mut failed = Vec::with_capacity(table.rows.len());
-    for row in &table.rows {
-        failed.push(status.is_some_and(|s| row[s].eq_ignore_ascii_case("failed")));
-        let parts: Vec<&str> = cols.iter().map(|&c| row[c].as_str()).collect();
-        if parts.iter().any(|p| p.is_empty()) {
-            of_row.push(None);
-            continue;
-        }
-        let label = parts.join("/");
-        let i = match names.iter().position(|n| *n == label) {
-            Some(i) => i,
-            None => {
-                names.push(label);
-                names.len() - 1
-            }
-        };
-        of_row.push(Some(i));
-    }
-    Ok(Grouping {
-        names,
-        of_row,
-        failed,
-    })
-}
-
-/// The pairs (group, reference) to compare, as group indices.
-fn pairs(names: &[String], reference: Option<usize>, all_pairs: bool) -> Vec<(usize, usize)> {
-    let mut out = Vec::new();
-    if all_pairs {
-        for i in 0..names.len() {
-            for j in i + 1..names.len() {
-                out.push(if Some(j) == reference { (i, j) } else { (j, i) });
-            }
-        }
-    } else if let Some(r) = reference {
-        out.extend((0..names.len()).filter(|&g| g != r).map(|g| (g, r)));
-    }
-    out
 }
 
 fn default_metric(table: &Table) -> Result<String> {
@@ -327,6 +204,36 @@ pub fn unit_of(column: &str) -> Option<&'static str> {
 /// that does not exist — each message names the column or group.
 pub fn compare(table: &Table, cfg: &CompareConfig) -> Result<CompareReport> {
     cfg.validate()?;
+    let mut current = std::borrow::Cow::Borrowed(table);
+    let mut filtered_out = Vec::new();
+    for f in &cfg.filters {
+        let (t, dropped) = RowFilter::parse(f, "where")?.apply(&current)?;
+        filtered_out.push((f.clone(), dropped));
+        current = std::borrow::Cow::Owned(t);
+    }
+    let mut unit_warning = None;
+    let grouping = group_rows(&current, &cfg.by)?;
+    let unit = match cfg.unit.as_deref() {
+        Some("none") => None,
+        Some(u) => Some((u.to_string(), false)),
+        None => {
+            let (u, w) = detect_unit(&current, &grouping.of_row);
+            unit_warning = w;
+            u.map(|u| (u, true))
+        }
+    };
+    let mut units = None;
+    if let Some((u, detected)) = unit {
+        let agg = aggregate_units(&current, &u, &grouping.of_row)?;
+        units = Some(Units {
+            column: u,
+            detected,
+            rows: current.rows.len(),
+            units: agg.rows.len(),
+        });
+        current = std::borrow::Cow::Owned(agg);
+    }
+    let table: &Table = &current;
     let path = table.path.as_deref();
     let grouping = group_rows(table, &cfg.by)?;
     let names = &grouping.names;
@@ -388,6 +295,7 @@ pub fn compare(table: &Table, cfg: &CompareConfig) -> Result<CompareReport> {
     apply_holm(&mut metrics);
     for m in &metrics {
         comparison_notes(m, cfg.alpha, &mut notes);
+        flagged_notes(table, m, cfg.alpha, &mut notes);
     }
     let failure = failure_report(table, &grouping, &pair_idx, cfg, &mut notes)?;
     let failed: usize = groups.iter().map(|g| g.failed).sum();
@@ -405,6 +313,28 @@ pub fn compare(table: &Table, cfg: &CompareConfig) -> Result<CompareReport> {
             ),
         );
     }
+    if let Some(w) = unit_warning {
+        notes.insert(0, format!("{w}."));
+    }
+    if let Some(u) = &units {
+        if u.units < u.rows {
+            notes.insert(
+                0,
+                format!(
+                    "rows averaged to one value per `{}` within each group{}: {} rows → {} \
+                     experimental units, and the tests count units (a failure mode counts when \
+                     any row of a unit shows it; --unit none tests rows).",
+                    u.column,
+                    if u.detected { " (detected)" } else { "" },
+                    u.rows,
+                    u.units
+                ),
+            );
+        }
+    }
+    for (f, dropped) in filtered_out.iter().rev() {
+        notes.insert(0, format!("--where `{f}`: {dropped} row(s) left out."));
+    }
     if ungrouped_rows > 0 {
         notes.insert(
             0,
@@ -420,6 +350,8 @@ pub fn compare(table: &Table, cfg: &CompareConfig) -> Result<CompareReport> {
         reference: reference.map(|r| names[r].clone()),
         reference_is_default: cfg.reference.is_none() && reference.is_some(),
         ungrouped_rows,
+        filtered_out,
+        units,
         metrics,
         failure,
         notes,
@@ -439,13 +371,22 @@ fn metric_report(
     let column = table.f64_column(metric)?;
     let k = grouping.names.len();
     let mut values: Vec<Vec<f64>> = vec![Vec::new(); k];
+    let mut rows: Vec<Vec<usize>> = vec![Vec::new(); k];
     let mut missing = vec![0usize; k];
-    for ((v, g), failed) in column.iter().zip(&grouping.of_row).zip(&grouping.failed) {
+    for (i, ((v, g), failed)) in column
+        .iter()
+        .zip(&grouping.of_row)
+        .zip(&grouping.failed)
+        .enumerate()
+    {
         let (Some(g), false) = (g, failed) else {
             continue;
         };
         match v {
-            Some(x) => values[*g].push(*x),
+            Some(x) => {
+                values[*g].push(*x);
+                rows[*g].push(i);
+            }
             None => missing[*g] += 1,
         }
     }
@@ -471,7 +412,7 @@ fn metric_report(
         ));
     }
     let mut groups = Vec::with_capacity(k);
-    for ((name, v), miss) in grouping.names.iter().zip(&values).zip(&missing) {
+    for (((name, v), miss), rows) in grouping.names.iter().zip(&values).zip(&missing).zip(rows) {
         let summary = summarize(v, cfg.level)?;
         if summary.sd == 0.0 {
             notes.push(format!(
@@ -490,6 +431,7 @@ fn metric_report(
             missing: *miss,
             shapiro: Outcome::from_result(shapiro_wilk(v)),
             values: v.clone(),
+            rows,
         });
     }
     // Each comparison has its own random stream, so running them in parallel changes nothing
@@ -584,7 +526,7 @@ fn comparison_notes(m: &MetricReport, alpha: f64, notes: &mut Vec<String>) {
                     "{metric}: group `{}` does not look normal (Shapiro–Wilk p = {}); trust \
                      the Mann–Whitney test and the bootstrap intervals over Welch's t.",
                     g.group,
-                    super::report::fmt_p(s.p)
+                    fmt_p(s.p)
                 ));
             }
         }
@@ -606,8 +548,8 @@ fn comparison_notes(m: &MetricReport, alpha: f64, notes: &mut Vec<String>) {
                  α = {alpha}; the difference is not robust.",
                 c.group,
                 c.reference,
-                super::report::fmt_p(w.p),
-                super::report::fmt_p(u.p)
+                fmt_p(w.p),
+                fmt_p(u.p)
             ));
         }
         if let (Some(p), Some(h)) = (Some(w.p), c.welch_p_holm) {
@@ -617,10 +559,135 @@ fn comparison_notes(m: &MetricReport, alpha: f64, notes: &mut Vec<String>) {
                      correction (p_holm = {}).",
                     c.group,
                     c.reference,
-                    super::report::fmt_p(p),
-                    super::report::fmt_p(h)
+                    fmt_p(p),
+                    fmt_p(h)
                 ));
             }
+        }
+    }
+}
+
+/// Rows far from their group: |x − median| > 3.5 × 1.4826 × MAD (a robust z above 3.5).
+fn outliers(g: &GroupSummary) -> Vec<(usize, f64)> {
+    let med = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        }
+    };
+    let m = med(&mut g.values.clone());
+    let mad = med(&mut g.values.iter().map(|x| (x - m).abs()).collect()) * 1.4826;
+    if !(mad.is_finite() && mad > 0.0) {
+        return Vec::new();
+    }
+    g.values
+        .iter()
+        .zip(&g.rows)
+        .filter(|(x, _)| ((*x - m) / mad).abs() > 3.5)
+        .map(|(x, r)| (*r, *x))
+        .collect()
+}
+
+fn truthy(s: &str) -> bool {
+    matches!(s.trim().to_ascii_lowercase().as_str(), "true" | "yes" | "1")
+}
+
+/// Where a disagreement between Welch and Mann–Whitney, or a large spread, comes from: the
+/// rows far from their group, named with their flags; and, for the study's Ra_c with oblique
+/// cuts (H3) among the rows, the tilt-removed metric and the filter to try.
+fn flagged_notes(table: &Table, m: &MetricReport, alpha: f64, notes: &mut Vec<String>) {
+    let metric = &m.metric;
+    let sample = table.col("sample");
+    let h3 = table.col("h3_oblique");
+    let qc = table.col("qc");
+    let disagree = m.comparisons.iter().any(|c| {
+        matches!((c.welch.ok(), c.mann_whitney.ok()), (Some(w), Some(u)) if (w.p < alpha) != (u.p < alpha))
+    });
+    let mut named = Vec::new();
+    for g in &m.groups {
+        let wide = g.summary.mean != 0.0 && g.summary.sd / g.summary.mean.abs() > 0.5;
+        if !(disagree || wide) {
+            continue;
+        }
+        let out = outliers(g);
+        if out.is_empty() {
+            continue;
+        }
+        let list: Vec<String> = out
+            .iter()
+            .take(6)
+            .map(|&(r, x)| {
+                let row = &table.rows[r];
+                let name = sample
+                    .map(|s| row[s].clone())
+                    .unwrap_or_else(|| format!("row {}", r + 2));
+                let mut flags = Vec::new();
+                if h3.is_some_and(|c| truthy(&row[c])) {
+                    flags.push("H3 oblique".to_string());
+                }
+                if let Some(c) = qc {
+                    if !row[c].trim().is_empty() && row[c].trim() != "ok" {
+                        flags.push(format!("qc {}", row[c].trim()));
+                    }
+                }
+                let flags = if flags.is_empty() {
+                    String::new()
+                } else {
+                    format!(" [{}]", flags.join(", "))
+                };
+                format!(
+                    "{name} = {}{flags}",
+                    crate::table::fmt_f64((x * 1e3).round() / 1e3)
+                )
+            })
+            .collect();
+        let why = if disagree {
+            "drive the disagreement between Welch and Mann–Whitney"
+        } else {
+            "make its SD large"
+        };
+        notes.push(format!(
+            "{metric}: in group `{}`, {} row(s) far from the rest (robust z > 3.5) {why}: {}{}.",
+            g.group,
+            out.len(),
+            list.join(", "),
+            if out.len() > 6 { ", …" } else { "" }
+        ));
+        named.extend(out.iter().map(|o| o.0));
+    }
+    // The study's Ra_c is measured about the mean height, so a tilted (oblique) face adds its
+    // slope to the roughness.
+    if let (true, Some(c)) = (metric.starts_with("ra_c_") && !metric.contains("line"), h3) {
+        let used: Vec<usize> = m
+            .groups
+            .iter()
+            .flat_map(|g| g.rows.iter().copied())
+            .collect();
+        let n_h3 = used.iter().filter(|&&r| truthy(&table.rows[r][c])).count();
+        if n_h3 > 0 {
+            let line = if metric.ends_with("_um") {
+                "ra_c_line_um"
+            } else {
+                "ra_c_line_px"
+            };
+            let have = table.col(line).is_some();
+            notes.push(format!(
+                "{metric}: {n_h3} row(s) are oblique cuts (h3_oblique = true{}); the study's Ra_c \
+                 includes their tilt. {}or leave them out: --where \"h3_oblique == false\".",
+                if named.iter().any(|&r| truthy(&table.rows[r][c])) {
+                    ", among the rows named above"
+                } else {
+                    ""
+                },
+                if have {
+                    format!("Compare the tilt-removed metric (--metric {line}), ")
+                } else {
+                    String::new()
+                }
+            ));
         }
     }
 }
@@ -629,48 +696,6 @@ fn comparison_notes(m: &MetricReport, alpha: f64, notes: &mut Vec<String>) {
 mod tests {
     use super::*;
 
-    /// Each field's doc states its default; this keeps the docs and `Default` in step.
-    #[test]
-    fn config_docs_match_default() {
-        let src = include_str!("compare.rs");
-        let start = src.find("pub struct CompareConfig {").unwrap();
-        let body = &src[start + 26..start + src[start..].find("\n}").unwrap()];
-        let defaults = serde_json::to_value(CompareConfig::default()).unwrap();
-        let mut doc = String::new();
-        let mut checked = 0;
-        for line in body.lines().map(str::trim) {
-            if let Some(d) = line.strip_prefix("///") {
-                doc.push_str(d);
-                doc.push(' ');
-            } else if let Some(field) = line.strip_prefix("pub ").and_then(|l| l.split(':').next())
-            {
-                let at = doc
-                    .find("Default: ")
-                    .unwrap_or_else(|| panic!("{field}: no default in doc"));
-                let stated = doc[at + 9..]
-                    .split([',', ';'])
-                    .next()
-                    .unwrap()
-                    .trim()
-                    .trim_end_matches('.')
-                    .replace(['`', ' '], "");
-                let stated = match stated.as_str() {
-                    "empty" => "[]".to_string(),
-                    "None" => "null".to_string(),
-                    other => other.to_string(),
-                };
-                let actual = defaults[field].to_string();
-                assert_eq!(
-                    stated, actual,
-                    "doc of `{field}` says {stated}, Default is {actual}"
-                );
-                checked += 1;
-                doc.clear();
-            }
-        }
-        assert_eq!(checked, 8);
-    }
-
     #[test]
     fn units_from_names() {
         assert_eq!(unit_of("ra_c_um"), Some("µm"));
@@ -678,13 +703,5 @@ mod tests {
         assert_eq!(unit_of("peak_radial_n"), Some("N"));
         assert_eq!(unit_of("feed_m_s"), Some("m/s"));
         assert_eq!(unit_of("rsk"), None);
-    }
-
-    #[test]
-    fn all_pairs_orientation() {
-        let names: Vec<String> = ["a", "b", "c"].iter().map(|s| s.to_string()).collect();
-        assert_eq!(pairs(&names, None, true), vec![(1, 0), (2, 0), (2, 1)]);
-        assert_eq!(pairs(&names, Some(2), true), vec![(1, 0), (0, 2), (1, 2)]);
-        assert_eq!(pairs(&names, Some(1), false), vec![(0, 1), (2, 1)]);
     }
 }

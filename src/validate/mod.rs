@@ -15,7 +15,6 @@ mod fit;
 pub mod forces;
 pub mod history;
 mod noise;
-mod plots;
 mod report;
 mod stats;
 pub mod synth;
@@ -26,7 +25,6 @@ pub use data::{Dataset, Roles, BOOKKEEPING, DEFAULT_CONDITIONS};
 pub use diagnose::{Relation, VariableRank};
 pub use fit::{levenberg_marquardt, FitOutcome, LmOptions};
 pub use noise::{estimate as estimate_noise, NoiseSpec, ObsNoise};
-pub use plots::{save_plots, HistoryPlot};
 pub use report::*;
 pub use stats::{chi2_sf, f_sf, holm, spearman};
 pub use walkthrough::walkthrough;
@@ -122,7 +120,10 @@ mod doc_default_tests {
         check(
             include_str!("../model/analytic.rs"),
             "ToolInputs",
-            &[("blades", t.blades), ("blade_radius_mm", t.blade_radius_mm)],
+            &[
+                ("blades", t.blades),
+                ("blade_diameter_mm", t.blade_diameter_mm),
+            ],
         );
     }
 }
