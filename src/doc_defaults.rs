@@ -160,4 +160,66 @@ fn documented_defaults_match_default() {
             _ => None,
         },
     );
+    // The workbench.
+    let o = crate::validate::Options::default();
+    check_fields(
+        include_str!("validate/workbench.rs"),
+        "Options",
+        3,
+        &|f| match f {
+            "folds" => Some(o.folds as f64),
+            "alpha" => Some(o.alpha),
+            "seed" => Some(o.seed as f64),
+            _ => None,
+        },
+    );
+    let l = crate::validate::LmOptions::default();
+    check_fields(
+        include_str!("validate/fit.rs"),
+        "LmOptions",
+        2,
+        &|f| match f {
+            "max_iter" => Some(l.max_iter as f64),
+            "tol" => Some(l.tol),
+            _ => None,
+        },
+    );
+    let fp = crate::validate::forces::ForceParams::default();
+    check_fields(
+        include_str!("validate/forces.rs"),
+        "ForceParams",
+        2,
+        &|f| match f {
+            "threshold_sd" => Some(fp.threshold_sd),
+            "min_gap_s" => Some(fp.min_gap_s),
+            _ => None,
+        },
+    );
+    let d = crate::validate::synth::Design::default();
+    check_fields(
+        include_str!("validate/synth.rs"),
+        "Design",
+        7,
+        &|f| match f {
+            "feed_m_s" => Some(d.feed_m_s),
+            "p_pa" => Some(d.p_pa),
+            "tau" => Some(d.tau),
+            "k" => Some(d.k),
+            "cuts_per_blade" => Some(d.cuts_per_blade as f64),
+            "blocks" => Some(d.blocks as f64),
+            "noise_rel" => Some(d.noise_rel),
+            _ => None,
+        },
+    );
+    let t = crate::model::ToolInputs::default();
+    check_fields(
+        include_str!("model/analytic.rs"),
+        "ToolInputs",
+        2,
+        &|f| match f {
+            "blades" => Some(t.blades),
+            "blade_diameter_mm" => Some(t.blade_diameter_mm),
+            _ => None,
+        },
+    );
 }

@@ -57,29 +57,6 @@ pub fn chart_err<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>)
     }
 }
 
-/// The older form of [`Chart`], whose drawing errors are bare strings. Kept only so that
-/// `src/sim/cut_plots.rs` compiles until it moves to [`Chart`] (every `Figure` is a `Chart`);
-/// new figures implement [`Chart`].
-pub trait Figure {
-    /// Draws the figure on `area` (already filled white by [`save`]).
-    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String>;
-}
-
-impl<T: Figure> Chart for T {
-    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<()> {
-        Figure::draw(self, area).map_err(|msg| Error::Plot {
-            path: std::path::PathBuf::new(),
-            msg,
-        })
-    }
-}
-
-/// Converts a plotters drawing error to a message (for [`Figure`]; [`Chart`] uses
-/// [`chart_err`]).
-pub fn draw_err<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> String {
-    e.to_string()
-}
-
 /// Output format of a figure file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Format {
@@ -127,9 +104,9 @@ pub fn save(path: &Path, width: u32, height: u32, fig: &impl Chart) -> Result<()
             {
                 let root =
                     BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
-                root.fill(&WHITE).map_err(|e| perr(draw_err(e)))?;
+                root.fill(&WHITE).map_err(|e| perr(e.to_string()))?;
                 fig.draw(&root).map_err(named)?;
-                root.present().map_err(|e| perr(draw_err(e)))?;
+                root.present().map_err(|e| perr(e.to_string()))?;
             }
             let img = image::RgbImage::from_raw(width, height, buf).expect("buffer size");
             let mut out = std::io::Cursor::new(Vec::new());
@@ -141,9 +118,9 @@ pub fn save(path: &Path, width: u32, height: u32, fig: &impl Chart) -> Result<()
             let mut s = String::new();
             {
                 let root = SVGBackend::with_string(&mut s, (width, height)).into_drawing_area();
-                root.fill(&WHITE).map_err(|e| perr(draw_err(e)))?;
+                root.fill(&WHITE).map_err(|e| perr(e.to_string()))?;
                 fig.draw(&root).map_err(named)?;
-                root.present().map_err(|e| perr(draw_err(e)))?;
+                root.present().map_err(|e| perr(e.to_string()))?;
             }
             s.into_bytes()
         }

@@ -31,7 +31,7 @@ pub struct Design {
     pub blocks: usize,
     /// Relative noise SD of each force component. Default 0.05.
     pub noise_rel: f64,
-    /// True p (Pa). Default 0.1 MPa (F_n = p·k·D0·d ≈ 30 N for D0 = 240 mm, d = 2.5 mm).
+    /// True p (Pa). Default 1e5, i.e. 0.1 MPa (F_n = p·k·D0·d ≈ 30 N for D0 = 240 mm, d = 2.5 mm).
     pub p_pa: f64,
     /// True τ, Pa·m^-½ (the D0 ≫ R branch of Eq. 5). Default 5e6 (F_t ≈ 12 N at d = 2.5 mm).
     pub tau: f64,

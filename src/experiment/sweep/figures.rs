@@ -9,7 +9,7 @@ use plotters::prelude::*;
 
 use super::{Case, SweepAxis};
 use crate::error::Result;
-use crate::plot::{draw_err, save, Figure, FONT};
+use crate::plot::{chart_err, save, Chart, FONT};
 use crate::table::Table;
 
 /// One run's curve: label and (time from contact ms, radial, tangential, resultant) in N.
@@ -51,18 +51,15 @@ struct ForceCurves {
     curves: Vec<Curve>,
 }
 
-impl Figure for ForceCurves {
-    fn draw<DB: DrawingBackend>(
-        &self,
-        area: &DrawingArea<DB, Shift>,
-    ) -> std::result::Result<(), String> {
+impl Chart for ForceCurves {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<()> {
         let (top, rest) = area.split_vertically(36);
         top.draw(&Text::new(
             self.title.as_str(),
             (12, 8),
             (FONT, 18).into_font(),
         ))
-        .map_err(draw_err)?;
+        .map_err(chart_err)?;
         let (plots, legend) = rest.split_horizontally(rest.dim_in_pixel().0 as i32 - 170);
         let panels = plots.split_evenly((3, 1));
         let tmax = self
@@ -87,7 +84,7 @@ impl Figure for ForceCurves {
                 .x_label_area_size(if k == 2 { 34 } else { 18 })
                 .y_label_area_size(52)
                 .build_cartesian_2d(0.0..tmax, lo.min(0.0)..hi)
-                .map_err(draw_err)?;
+                .map_err(chart_err)?;
             let mut mesh = ch.configure_mesh();
             mesh.y_desc(names[k])
                 .light_line_style(RGBColor(238, 238, 238))
@@ -96,7 +93,7 @@ impl Figure for ForceCurves {
             if k == 2 {
                 mesh.x_desc("time from first contact (ms)");
             }
-            mesh.draw().map_err(draw_err)?;
+            mesh.draw().map_err(chart_err)?;
             for c in &self.curves {
                 let col = colour(c.shade);
                 let style =
@@ -105,7 +102,7 @@ impl Figure for ForceCurves {
                     c.pts.iter().map(|p| (p[0], p[k + 1])),
                     style,
                 ))
-                .map_err(draw_err)?;
+                .map_err(chart_err)?;
             }
         }
         // Legend.
@@ -117,14 +114,14 @@ impl Figure for ForceCurves {
                     vec![(6, y + 6), (30, y + 6)],
                     ShapeStyle::from(&col).stroke_width(2),
                 ))
-                .map_err(draw_err)?;
+                .map_err(chart_err)?;
             legend
                 .draw(&Text::new(
                     c.label.as_str(),
                     (36, y),
                     (FONT, 12).into_font(),
                 ))
-                .map_err(draw_err)?;
+                .map_err(chart_err)?;
         }
         Ok(())
     }
@@ -146,11 +143,8 @@ struct Trend {
     notes: Vec<(f64, f64, String)>,
 }
 
-impl Figure for Trend {
-    fn draw<DB: DrawingBackend>(
-        &self,
-        area: &DrawingArea<DB, Shift>,
-    ) -> std::result::Result<(), String> {
+impl Chart for Trend {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<()> {
         let xs = self.series.iter().flat_map(|s| s.2.iter().map(|p| p.0));
         let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(v), b.max(v))
@@ -170,7 +164,7 @@ impl Figure for Trend {
             .x_label_area_size(40)
             .y_label_area_size(55)
             .build_cartesian_2d((x0 - pad)..(x1 + pad), y0.min(0.0)..y1)
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         ch.configure_mesh()
             .x_desc(self.x_desc.as_str())
             .y_desc(self.y_desc.as_str())
@@ -178,14 +172,14 @@ impl Figure for Trend {
             .label_style((FONT, 12))
             .axis_desc_style((FONT, 13))
             .draw()
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         for (name, col, pts) in &self.series {
             let col = *col;
             ch.draw_series(LineSeries::new(
                 pts.iter().copied(),
                 ShapeStyle::from(&col).stroke_width(2),
             ))
-            .map_err(draw_err)?
+            .map_err(chart_err)?
             .label(name.as_str())
             .legend(move |(x, y)| {
                 PathElement::new(
@@ -194,7 +188,7 @@ impl Figure for Trend {
                 )
             });
             ch.draw_series(pts.iter().map(|&p| Circle::new(p, 4, col.filled())))
-                .map_err(draw_err)?;
+                .map_err(chart_err)?;
         }
         for (name, col, y) in &self.refs {
             let col = *col;
@@ -208,7 +202,7 @@ impl Figure for Trend {
                     ShapeStyle::from(&col).stroke_width(2),
                 )
             });
-            let anno = ch.draw_series(dashes).map_err(draw_err)?;
+            let anno = ch.draw_series(dashes).map_err(chart_err)?;
             if !name.is_empty() {
                 anno.label(name.as_str()).legend(move |(x, y)| {
                     PathElement::new([(x, y), (x + 7, y)], ShapeStyle::from(&col).stroke_width(2))
@@ -221,7 +215,7 @@ impl Figure for Trend {
                 (*x, *y),
                 (FONT, 10).into_font(),
             )))
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         }
         ch.configure_series_labels()
             .position(SeriesLabelPosition::UpperLeft)
@@ -229,7 +223,7 @@ impl Figure for Trend {
             .border_style(BLACK.mix(0.3))
             .label_font((FONT, 12))
             .draw()
-            .map_err(draw_err)?;
+            .map_err(chart_err)?;
         Ok(())
     }
 }
