@@ -333,7 +333,7 @@ pub fn analyse(log: &ForceLog, p: &ForceParams, path: &Path) -> Result<Vec<CutFo
         Some(b) if b > 0.0 => t.iter().take_while(|&&x| x - t[0] < b).count(),
         Some(b) => {
             return Err(Error::param(
-                "--baseline-s",
+                "baseline_s",
                 format!("must be positive, got {b}"),
             ))
         }
@@ -341,7 +341,7 @@ pub fn analyse(log: &ForceLog, p: &ForceParams, path: &Path) -> Result<Vec<CutFo
     };
     if nb < 5 {
         return Err(Error::param(
-            "--baseline-s",
+            "baseline_s",
             format!(
                 "{}: the baseline has {nb} samples (need ≥ 5 before contact)",
                 path.display()
@@ -353,7 +353,7 @@ pub fn analyse(log: &ForceLog, p: &ForceParams, path: &Path) -> Result<Vec<CutFo
     if let Some(fc) = p.lowpass_hz {
         if !(fc > 0.0 && fc < fs / 2.0) {
             return Err(Error::param(
-                "--lowpass",
+                "lowpass_hz",
                 format!(
                     "{}: cut-off {fc} Hz must lie in (0, {} Hz) (half the sampling rate)",
                     path.display(),
