@@ -3,7 +3,7 @@
 //! same code, simulates the cut with a bonded-particle DEM, compares tool groups statistically,
 //! and holds physical models against measurements.
 //!
-//! The data flow (see `design.md`): image → [`section::score`] → [`profile::Profile`] →
+//! The data flow (see `docs/design.md`): image → [`section::score`] → [`profile::Profile`] →
 //! [`roughness`] → scores [`table::Table`].
 #![deny(missing_docs)]
 

@@ -46,7 +46,7 @@ fn cut_run(
 fn a_complete_cut_separates_the_stalk_at_the_blade() {
     // The small stalk (6 mm, clamped over 0.6 mm at both ends) with the calibrated bonds is cut
     // through at the blade by a large edge angle; smaller angles bend it until it tears at a
-    // clamp (README "Against the study").
+    // clamp (docs/cutting.md, "Against the study").
     let sf = small();
     let (sys, r, _fx) = cut_run(&with_angle(&sf.scenario, 75.0), 2);
     // Checked independently of the classifier: no chain of intact bonds joins a particle of

@@ -58,7 +58,7 @@ pub fn run(a: DemoArgs) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
 
     // 1. Score the shipped sections.
-    heading("1. cutface score: 12 microscope sections of two tools (fixtures/sections)");
+    heading("1. cutface score: 16 microscope sections of two tools (fixtures/sections)");
     let manifest_path = fixtures.join("sections/manifest.csv");
     let manifest = Manifest::read(&manifest_path)?;
     let inputs = batch::collect_inputs(&manifest.paths());
@@ -201,7 +201,7 @@ pub fn run(a: DemoArgs) -> anyhow::Result<ExitCode> {
         );
     }
     println!(
-        "  (with the shear-calibrated bonds this short stalk tears near a clamp at small edge angles\n   — fracture \"mixed\"/\"clamp_tensile\" — and is cut through at the blade at large ones;\n   README \"Against the study\")"
+        "  (with the shear-calibrated bonds this short stalk tears near a clamp at small edge angles\n   — fracture \"mixed\"/\"clamp_tensile\" — and is cut through at the blade at large ones;\n   docs/cutting.md, \"Against the study\")"
     );
     run_self(&[
         "tool",

@@ -1,5 +1,5 @@
 //! Models that predict observables for rows of conditions, and effects that modify them
-//! (design.md, "Model validation").
+//! (docs/design.md, "Model validation").
 //!
 //! A [`Model`] maps each measured row (its conditions and covariates) to predicted
 //! observables given parameters; an [`Effect`] is a named, physically described modification

@@ -2,7 +2,7 @@
 //! sizes, bootstrap intervals, multiple-test correction, failure-rate statistics, and the
 //! comparison report with its text, CSV and JSON (its figures are in [`crate::plot`]).
 //!
-//! Every test matches its scipy.stats / statsmodels counterpart (see the README's
+//! Every test matches its scipy.stats / statsmodels counterpart (see docs/statistics.md's
 //! "cross-checks"); distributions come from `statrs`.
 //!
 //! ```

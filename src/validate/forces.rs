@@ -1,4 +1,4 @@
-//! Bench force logs → per-cut rows of the forces table (design.md, "Tables").
+//! Bench force logs → per-cut rows of the forces table (docs/design.md, "Tables").
 //!
 //! A log is a CSV of time plus force channels with units in the header (`time_ms`,
 //! `radial (N)`, `Ft [mN]`) or given as parameters. Each channel's zero offset is removed

@@ -1,4 +1,4 @@
-//! The validation workbench (design.md, "Model validation"): hold a model against
+//! The validation workbench (docs/design.md, "Model validation"): hold a model against
 //! measurements, see where it fails, find the missing physical effect, add it, and watch the
 //! error fall.
 //!

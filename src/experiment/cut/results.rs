@@ -92,7 +92,7 @@ pub fn conditions(sc: &Scenario) -> Vec<(String, String)> {
     ]
 }
 
-/// Columns of a results row after the conditions: forces (design.md's forces columns first),
+/// Columns of a results row after the conditions: forces (docs/design.md's forces columns first),
 /// fracture, faces, run.
 pub const RESULT_COLUMNS: [&str; 44] = [
     "peak_radial_n",
