@@ -22,6 +22,38 @@ pub struct Table {
 }
 
 impl Table {
+    /// Tables with the union of their columns (first-seen order, `status, error` last), rows in
+    /// order, missing cells empty.
+    pub fn unite(tables: &[Table]) -> Table {
+        let tail = ["status", "error"];
+        let mut cols: Vec<String> = Vec::new();
+        for t in tables {
+            for c in &t.columns {
+                if !cols.contains(c) && !tail.contains(&c.as_str()) {
+                    cols.push(c.clone());
+                }
+            }
+        }
+        if tables
+            .iter()
+            .any(|t| t.columns.iter().any(|c| tail.contains(&c.as_str())))
+        {
+            cols.extend(tail.iter().map(|s| s.to_string()));
+        }
+        let mut out = Table::new(cols.clone());
+        for t in tables {
+            let map: Vec<Option<usize>> = cols.iter().map(|c| t.col(c)).collect();
+            for r in &t.rows {
+                out.rows.push(
+                    map.iter()
+                        .map(|m| m.map(|i| r[i].clone()).unwrap_or_default())
+                        .collect(),
+                );
+            }
+        }
+        out
+    }
+
     /// An empty table with the given columns.
     pub fn new<S: Into<String>>(columns: impl IntoIterator<Item = S>) -> Self {
         Table {

@@ -82,7 +82,8 @@ pub struct RenderArgs {
     #[arg(long)]
     pub json: Option<PathBuf>,
     /// Start from this scores table (e.g. `cutface score`'s photo rows) and add the rendered
-    /// rows after it, so photos and DEM faces share one table (columns are united).
+    /// rows after it, so photos and DEM faces share one table (columns are united); rows of a
+    /// sample rendered again replace its old rows (the command says which).
     #[arg(long)]
     pub append: Option<PathBuf>,
     /// Worker threads (default: all cores).
@@ -177,16 +178,6 @@ fn resolve(a: RenderArgs) -> anyhow::Result<Config> {
         "light" => Plate::Light,
         p => bail!("invalid parameter `--plate`: `{p}` is not dark or light"),
     };
-    // Two inputs with the same stem would write the same image names.
-    let mut stems = std::collections::HashSet::new();
-    for p in &a.inputs {
-        if p.is_file() || !p.is_dir() {
-            let s = stem(p);
-            if !stems.insert(s.clone()) {
-                bail!("two inputs are named `{s}`; rename one (image and sample names come from the file stem)");
-            }
-        }
-    }
     Ok(Config {
         inputs: a.inputs,
         bonds: a.bonds,
@@ -212,10 +203,35 @@ fn resolve(a: RenderArgs) -> anyhow::Result<Config> {
     })
 }
 
-fn stem(p: &Path) -> String {
-    p.file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "input".into())
+/// The name each file's samples start from: its path below the folder all the files share,
+/// without the extension, `/`-separated (`runs/a/particles.dump` and `runs/b/particles.dump` give
+/// `a/particles` and `b/particles`; a lone file gives its stem), as `score` names photos.
+fn sample_bases(files: &[PathBuf]) -> Vec<String> {
+    let parents: Vec<Vec<std::path::Component<'_>>> = files
+        .iter()
+        .map(|f| f.parent().map_or(Vec::new(), |p| p.components().collect()))
+        .collect();
+    let mut common = parents.first().cloned().unwrap_or_default();
+    for p in &parents[1.min(parents.len())..] {
+        let n = common.iter().zip(p).take_while(|(a, b)| a == b).count();
+        common.truncate(n);
+    }
+    files
+        .iter()
+        .map(|f| {
+            let rel: Vec<String> = f
+                .with_extension("")
+                .components()
+                .skip(common.len())
+                .map(|c| c.as_os_str().to_string_lossy().into_owned())
+                .collect();
+            if rel.is_empty() {
+                "input".to_string()
+            } else {
+                rel.join("/")
+            }
+        })
+        .collect()
 }
 
 /// Files of the inputs: files as given, folders expanded (sorted, not recursive).
@@ -234,6 +250,9 @@ fn expand(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
             out.push(p.clone());
         }
     }
+    // A file given twice is rendered once.
+    let mut seen = std::collections::HashSet::new();
+    out.retain(|p| seen.insert(p.clone()));
     Ok(out)
 }
 
@@ -252,10 +271,12 @@ pub fn run(a: RenderArgs) -> anyhow::Result<ExitCode> {
     for d in [&cfg.images, &cfg.overlays].into_iter().flatten() {
         std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
     }
+    let bases = sample_bases(&files);
     let per_file: Vec<anyhow::Result<Vec<ScoreRow>>> = pool.install(|| {
         files
             .par_iter()
-            .map(|f| render_file(f, manifest.as_ref(), &cfg))
+            .zip(&bases)
+            .map(|(f, b)| render_file(f, b, manifest.as_ref(), &cfg))
             .collect()
     });
     let mut rows = Vec::new();
@@ -263,8 +284,26 @@ pub fn run(a: RenderArgs) -> anyhow::Result<ExitCode> {
         rows.extend(r?);
     }
     let mut table = scores_table(&rows);
-    if let Some(b) = before {
-        table = unite(b, table);
+    if let Some(mut b) = before {
+        let new: std::collections::HashSet<&str> = rows.iter().map(|r| r.sample.as_str()).collect();
+        if let Some(k) = b.col("sample") {
+            let mut replaced: Vec<String> = Vec::new();
+            b.rows.retain(|r| {
+                let again = new.contains(r[k].as_str());
+                if again && !replaced.contains(&r[k]) {
+                    replaced.push(r[k].clone());
+                }
+                !again
+            });
+            if !replaced.is_empty() {
+                eprintln!(
+                    "cutface: replaced the old rows of {} sample(s) rendered again: {}",
+                    replaced.len(),
+                    replaced.join(", ")
+                );
+            }
+        }
+        table = Table::unite(&[b, table]);
     }
     match &cfg.out {
         Some(p) => table.write_csv(p)?,
@@ -294,6 +333,7 @@ pub fn run(a: RenderArgs) -> anyhow::Result<ExitCode> {
 /// output file cannot be written.
 fn render_file(
     path: &Path,
+    file_base: &str,
     manifest: Option<&Manifest>,
     cfg: &Config,
 ) -> anyhow::Result<Vec<ScoreRow>> {
@@ -304,7 +344,7 @@ fn render_file(
     };
     let base = mrow
         .and_then(|r| manifest.unwrap().sample(r))
-        .unwrap_or_else(|| stem(path));
+        .unwrap_or_else(|| file_base.to_string());
     let mut src = RowSource {
         base: &base,
         path,
@@ -370,36 +410,6 @@ fn render_file(
         out.push(row);
     }
     Ok(out)
-}
-
-/// `a`'s rows then `b`'s, over `a`'s columns followed by `b`'s new ones (`status, error`
-/// kept last); cells a table lacks are empty.
-fn unite(a: Table, b: Table) -> Table {
-    let tail = ["status", "error"];
-    let mut cols: Vec<String> = a
-        .columns
-        .iter()
-        .filter(|c| !tail.contains(&c.as_str()))
-        .cloned()
-        .collect();
-    for c in &b.columns {
-        if !cols.contains(c) && !tail.contains(&c.as_str()) {
-            cols.push(c.clone());
-        }
-    }
-    cols.extend(tail.iter().map(|s| s.to_string()));
-    let mut t = Table::new(cols.clone());
-    for src in [&a, &b] {
-        let map: Vec<Option<usize>> = cols.iter().map(|c| src.col(c)).collect();
-        for r in &src.rows {
-            t.rows.push(
-                map.iter()
-                    .map(|m| m.map(|i| r[i].clone()).unwrap_or_default())
-                    .collect(),
-            );
-        }
-    }
-    t
 }
 
 fn save_png(path: &Path, img: &image::RgbImage) -> anyhow::Result<()> {

@@ -457,3 +457,56 @@ fn output_does_not_depend_on_the_thread_count() {
     }
     assert_eq!(outs[0], outs[1]);
 }
+
+/// A sweep's `runs/*/particles.dump` share a file name: their samples are named by the path
+/// below the common folder, and rendering them again with `--append` replaces their rows
+/// rather than duplicating them (issue: "render refuses two inputs with the same file name";
+/// "`--append X --out X` twice duplicates rows silently").
+#[test]
+fn same_file_names_in_different_folders_and_append_again() {
+    let d = tempfile::tempdir().unwrap();
+    for run in ["a", "b"] {
+        let dir = d.path().join("runs").join(run);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::copy(
+            fx("lammps_dump_custom_example.txt"),
+            dir.join("particles.dump"),
+        )
+        .unwrap();
+    }
+    let args = [
+        "render",
+        "runs/a/particles.dump",
+        "runs/b/particles.dump",
+        "--out",
+        "scores.csv",
+    ];
+    let (o, t) = run(d.path(), &args);
+    assert!(o.status.success(), "{}", util::text(&o));
+    let t = t.unwrap();
+    let samples: Vec<&str> = (0..t.rows.len())
+        .map(|r| t.get(r, "sample").unwrap())
+        .collect();
+    assert_eq!(samples, ["a/particles_min_az000", "b/particles_min_az000"]);
+    // Again, appending to the table it wrote: still two rows, and it says so.
+    let o = util::run_in(
+        d.path(),
+        &[
+            "render",
+            "runs/a/particles.dump",
+            "runs/b/particles.dump",
+            "--append",
+            "scores.csv",
+            "--out",
+            "scores2.csv",
+        ],
+    );
+    assert!(o.status.success(), "{}", util::text(&o));
+    let t2 = Table::read_csv(&d.path().join("scores2.csv")).unwrap();
+    assert_eq!(t2.rows.len(), 2, "{:?}", t2.rows);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("replaced the old rows of 2 sample(s) rendered again"),
+        "{err}"
+    );
+}

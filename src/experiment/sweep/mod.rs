@@ -14,4 +14,4 @@ pub mod plan;
 pub mod runner;
 
 pub use plan::{expand, fingerprint, resolve_key, set_parameter, Case, SweepAxis};
-pub use runner::{run_sweep, unite, CaseReport, SweepOptions, SweepReport, RESULT_JSON};
+pub use runner::{run_sweep, CaseReport, SweepOptions, SweepReport, RESULT_JSON};

@@ -93,38 +93,6 @@ fn case_conditions(case: &Case, axes: &[String]) -> Vec<(String, String)> {
     c
 }
 
-/// Tables with the union of their columns (first-seen order, `status, error` last), rows in
-/// order, missing cells empty.
-pub fn unite(tables: &[Table]) -> Table {
-    let tail = ["status", "error"];
-    let mut cols: Vec<String> = Vec::new();
-    for t in tables {
-        for c in &t.columns {
-            if !cols.contains(c) && !tail.contains(&c.as_str()) {
-                cols.push(c.clone());
-            }
-        }
-    }
-    if tables
-        .iter()
-        .any(|t| t.columns.iter().any(|c| tail.contains(&c.as_str())))
-    {
-        cols.extend(tail.iter().map(|s| s.to_string()));
-    }
-    let mut out = Table::new(cols.clone());
-    for t in tables {
-        let map: Vec<Option<usize>> = cols.iter().map(|c| t.col(c)).collect();
-        for r in &t.rows {
-            out.rows.push(
-                map.iter()
-                    .map(|m| m.map(|i| r[i].clone()).unwrap_or_default())
-                    .collect(),
-            );
-        }
-    }
-    out
-}
-
 fn row_table(row: &[(String, String)]) -> Table {
     let mut t = Table::new(row.iter().map(|(k, _)| k.clone()));
     t.rows.push(row.iter().map(|(_, v)| v.clone()).collect());
@@ -257,8 +225,8 @@ pub fn run_sweep(
         scores.push(d.1);
         reports.push(d.0);
     }
-    let results = unite(&rows);
-    let scores = unite(&scores);
+    let results = Table::unite(&rows);
+    let scores = Table::unite(&scores);
     results.write_csv(&opts.out.join("results.csv"))?;
     results.write_json(&opts.out.join("results.json"))?;
     scores.write_csv(&opts.out.join("scores.csv"))?;
