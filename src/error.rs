@@ -75,6 +75,15 @@ pub enum Error {
     /// A model fit or evaluation that failed.
     #[error("model: {0}")]
     Model(String),
+    /// An output that would destroy data (an input, an existing file, a link or device node)
+    /// or exceed a limit, refused before anything was written.
+    #[error("{}: {msg}", path.display())]
+    Output {
+        /// The output path.
+        path: PathBuf,
+        /// Why it is refused.
+        msg: String,
+    },
 }
 
 impl Error {
@@ -107,6 +116,13 @@ impl Error {
             msg: msg.into(),
         }
     }
+    /// A refused output path (see [`crate::safe_out`]).
+    pub fn output(path: impl AsRef<Path>, msg: impl Into<String>) -> Self {
+        Error::Output {
+            path: path.as_ref().to_path_buf(),
+            msg: msg.into(),
+        }
+    }
     /// A column error.
     pub fn column(path: Option<&Path>, column: impl Into<String>, msg: impl Into<String>) -> Self {
         Error::Column {
@@ -114,5 +130,33 @@ impl Error {
             column: column.into(),
             msg: msg.into(),
         }
+    }
+}
+
+/// `s` on one line of at most `max` characters: line breaks become spaces, and a longer text is
+/// cut with the count of the characters left out.
+pub fn clip_line(s: &str, max: usize) -> String {
+    let flat: String = s
+        .chars()
+        .map(|c| if c == '\n' || c == '\r' { ' ' } else { c })
+        .collect();
+    let n = flat.chars().count();
+    if n <= max {
+        return flat;
+    }
+    let head: String = flat.chars().take(max).collect();
+    format!("{head}… ({} more characters)", n - max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn long_lines_are_cut_with_the_count_of_the_rest() {
+        // 1000 'x' cut at 10: 990 left out.
+        let s = clip_line(&"x".repeat(1000), 10);
+        assert_eq!(s, format!("{}… (990 more characters)", "x".repeat(10)));
+        assert_eq!(clip_line("a\nb", 10), "a b");
     }
 }

@@ -15,6 +15,7 @@ pub mod plot;
 pub mod profile;
 pub mod render;
 pub mod roughness;
+pub mod safe_out;
 pub mod scores;
 pub mod section;
 pub mod sim;

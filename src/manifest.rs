@@ -54,6 +54,28 @@ pub fn normalise(p: &Path) -> PathBuf {
     out
 }
 
+/// Refuses a cell anywhere in `t` that reads as a non-finite number (`NaN`, `inf`,
+/// `-Infinity`): a manifest value that is no number must not silently become "no value".
+pub fn check_finite(t: &Table) -> Result<()> {
+    for (i, r) in t.rows.iter().enumerate() {
+        for (c, cell) in t.columns.iter().zip(r) {
+            if cell.trim().parse::<f64>().is_ok_and(|v| !v.is_finite()) {
+                return Err(Error::column(
+                    t.path.as_deref(),
+                    c.as_str(),
+                    format!(
+                        "line {}: `{}` is not a finite number (leave the cell empty when there \
+                         is no value)",
+                        i + 2,
+                        crate::error::clip_line(cell, 40)
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 impl Manifest {
     /// Reads a manifest; errors name the file and line (missing `path` column, a path listed
     /// twice, an empty path).
@@ -61,6 +83,7 @@ impl Manifest {
         let table = Table::read_csv(path)?;
         let pc = table.require("path")?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        check_finite(&table)?;
         let mut index = HashMap::new();
         for (i, r) in table.rows.iter().enumerate() {
             if r[pc].is_empty() {

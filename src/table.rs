@@ -283,8 +283,12 @@ pub fn fmt_opt(v: Option<f64>) -> String {
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder, flushed and
 /// synced, then renamed over `path`. A reader never sees a half-written file, and a failure
-/// leaves any previous file in place. Parent folders are created.
+/// leaves any previous file in place. Parent folders are created. The path is first checked by
+/// the output guard ([`crate::safe_out::check`]: never an input, a link, a FIFO or a device;
+/// never an existing file unless allowed), and the file gets the usual mode (0666 less the
+/// umask).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    crate::safe_out::check(path)?;
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
@@ -296,16 +300,17 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .tempfile_in(&dir)
         .map_err(|e| Error::io(&dir, e))?;
     tmp.write_all(bytes).map_err(|e| Error::io(path, e))?;
-    // Temporary files are created private (0600); a result file gets the usual 0644.
+    // Temporary files are created private (0600); a result file gets the usual mode.
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;
         tmp.as_file()
-            .set_permissions(std::fs::Permissions::from_mode(0o644))
+            .set_permissions(std::fs::Permissions::from_mode(crate::safe_out::file_mode()))
             .map_err(|e| Error::io(path, e))?;
     }
     tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
+    crate::safe_out::record(path);
     Ok(())
 }
 

@@ -58,6 +58,13 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
     if a.max_runs == 0 || a.threads == Some(0) {
         bail!("--max-runs and --threads must be at least 1");
     }
+    // Checked before hours of runs, not after them.
+    super::util::protect([a.config.as_path()]);
+    cutface::safe_out::check_dir(&a.out, "--out")?;
+    super::util::check_outputs(&[
+        ("--out", Some(&a.out.join("calibrated.toml"))),
+        ("--out", Some(&a.out.join("calibration.csv"))),
+    ])?;
     let sf = ScenarioFile::load(&a.config)?;
     let opts = CalibrationOptions {
         target_n: a.target_force,

@@ -89,6 +89,15 @@ impl CompareArgs {
 /// Runs `cutface compare`.
 pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     let c = args.validate()?;
+    super::util::protect([c.table.as_path()]);
+    let mut outs = vec![("--out", c.out.as_deref()), ("--json", c.json.as_deref())];
+    outs.extend(c.plots.iter().map(|p| ("--plot", Some(p.as_path()))));
+    outs.extend(
+        c.rates_plots
+            .iter()
+            .map(|p| ("--rates-plot", Some(p.as_path()))),
+    );
+    super::util::check_outputs(&outs)?;
     let table = Table::read_csv(&c.table)?;
     let report = compare(&table, &c.config)?;
     let mut text = report.to_text();

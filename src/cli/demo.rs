@@ -35,7 +35,11 @@ fn s(p: &std::path::Path) -> String {
 fn run_self(args: &[&str]) -> anyhow::Result<()> {
     println!("$ cutface {}", args.join(" "));
     let exe = std::env::current_exe().context("cannot find the cutface executable")?;
-    let st = std::process::Command::new(exe).args(args).status()?;
+    // The demo's folder is its own: a second demo replaces the first one's files.
+    let st = std::process::Command::new(exe)
+        .args(args)
+        .arg("--force")
+        .status()?;
     if !st.success() {
         anyhow::bail!("`cutface {}` failed ({st})", args.join(" "));
     }

@@ -57,6 +57,9 @@ pub struct ForcesArgs {
 }
 
 pub fn run(a: ForcesArgs) -> anyhow::Result<ExitCode> {
+    super::util::protect(a.logs.iter().map(PathBuf::as_path));
+    super::util::protect(a.manifest.as_deref());
+    super::util::check_outputs(&[("--out", Some(a.out.as_path()))])?;
     if a.threshold_sd.is_nan() || a.threshold_sd <= 0.0 {
         bail!("--threshold-sd: must be positive, got {}", a.threshold_sd);
     }

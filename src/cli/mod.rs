@@ -25,6 +25,10 @@ use std::process::ExitCode;
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Replace existing output files (never an input of the command, a link or a device):
+    /// without it, a command refuses to overwrite any file it did not write in this run.
+    #[arg(long, global = true)]
+    force: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -56,6 +60,9 @@ enum Command {
 
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    // The demo owns its folder and reruns into it; every other command keeps existing files.
+    let demo = matches!(cli.command, Command::Demo(_));
+    cutface::safe_out::set_no_clobber(!(cli.force || demo));
     match cli.command {
         Command::Compare(a) => compare::run(*a),
         Command::Demo(a) => demo::run(a),

@@ -215,6 +215,13 @@ fn resolve(a: RenderArgs) -> anyhow::Result<Config> {
     })
 }
 
+/// The base of a file's sample names: the manifest row's `sample`, else the file stem.
+fn file_base(path: &Path, manifest: Option<&Manifest>) -> String {
+    manifest
+        .and_then(|m| m.lookup(path).and_then(|r| m.sample(r)))
+        .unwrap_or_else(|| stem(path))
+}
+
 fn stem(p: &Path) -> String {
     p.file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -275,14 +282,61 @@ pub fn run(a: RenderArgs) -> anyhow::Result<ExitCode> {
     }
     let manifest = cfg.manifest.as_deref().map(Manifest::read).transpose()?;
     let before = cfg.append.as_deref().map(Table::read_csv).transpose()?;
-    for d in [&cfg.images, &cfg.overlays].into_iter().flatten() {
-        std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+    // Nothing the command reads may be replaced by what it writes.
+    super::util::protect(cfg.inputs.iter().map(PathBuf::as_path));
+    super::util::protect(files.iter().map(PathBuf::as_path));
+    super::util::protect(cfg.manifest.as_deref());
+    super::util::protect(cfg.append.as_deref());
+    if let Some(t) = cfg.bonds.as_deref() {
+        let b: Vec<PathBuf> = files.iter().map(|f| batch::bonds_path(t, f)).collect();
+        super::util::protect(b.iter().map(PathBuf::as_path));
+    }
+    super::util::check_outputs(&[
+        ("--out", cfg.out.as_deref()),
+        ("--json", cfg.json.as_deref()),
+    ])?;
+    for (flag, d) in [("--images", &cfg.images), ("--overlays", &cfg.overlays)] {
+        if let Some(d) = d {
+            cutface::safe_out::check_dir(d, flag)?;
+            std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+        }
     }
     let both = cfg.batch.ends.len() > 1;
+    // Image and overlay names unique per file: two files with one stem (or `a/b` and `a__b`)
+    // get a hash of their path.
+    let bases: Vec<(String, String)> = files
+        .iter()
+        .map(|f| (file_base(f, manifest.as_ref()), f.display().to_string()))
+        .collect();
+    let tags: Vec<String> = cutface::batch::unique_names(&bases)
+        .into_iter()
+        .map(|n| n.trim_end_matches(".png").to_string())
+        .collect();
     let per_file: Vec<anyhow::Result<Vec<ScoreRow>>> = pool.install(|| {
         files
             .par_iter()
-            .map(|f| render_file(f, manifest.as_ref(), &cfg, both))
+            .zip(tags.par_iter())
+            .map(|(f, tag)| {
+                // A bug on one file becomes its failed row; the batch and its table survive.
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    render_file(f, manifest.as_ref(), &cfg, both, tag)
+                }))
+                .unwrap_or_else(|p| {
+                    Ok(vec![ScoreRow {
+                        sample: file_base(f, manifest.as_ref()),
+                        source: Source::Dem,
+                        path: f.display().to_string(),
+                        manifest: Vec::new(),
+                        extra: no_extra(),
+                        calibration: None,
+                        outcome: Err(format!(
+                            "{}: internal error (a bug, please report it): {}",
+                            f.display(),
+                            cutface::batch::panic_text(&p)
+                        )),
+                    }])
+                })
+            })
             .collect()
     });
     let mut rows = Vec::new();
@@ -324,15 +378,14 @@ fn render_file(
     manifest: Option<&Manifest>,
     cfg: &Config,
     both: bool,
+    tag: &str,
 ) -> anyhow::Result<Vec<ScoreRow>> {
     let mrow = manifest.and_then(|m| m.lookup(path));
     let carried = match (manifest, mrow) {
         (Some(m), Some(r)) => m.carried(r),
         _ => Vec::new(),
     };
-    let base = mrow
-        .and_then(|r| manifest.unwrap().sample(r))
-        .unwrap_or_else(|| stem(path));
+    let base = file_base(path, manifest);
     let row = |sample: String,
                extra: Vec<(String, String)>,
                um: f64,
@@ -390,11 +443,10 @@ fn render_file(
     let mut out = Vec::new();
     for f in batch::run_snapshots(path, &snaps, &params) {
         let name = sample_name(&base, &f, both);
+        // The file name: the file's unique tag, then what the face adds to the base name.
+        let file = format!("{tag}{}.png", &name[base.len()..]);
         if let (Some(d), Some(img)) = (&cfg.images, &f.image) {
-            save_png(
-                &d.join(format!("{}.png", name.replace(['/', '\\'], "__"))),
-                img,
-            )?;
+            save_png(&d.join(&file), img)?;
         }
         if let (Some(d), Some(img)) = (&cfg.overlays, &f.image) {
             let ov = match &f.score {
@@ -412,7 +464,7 @@ fn render_file(
                     i
                 }
             };
-            save_png(&d.join(cutface::batch::overlay_name(&name)), &ov)?;
+            save_png(&d.join(&file), &ov)?;
         }
         let extra = vec![
             (

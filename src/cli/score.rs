@@ -128,6 +128,10 @@ pub struct ScoreArgs {
     /// No progress bar and no summary on stderr.
     #[arg(long)]
     quiet: bool,
+    /// Follow symbolic links that lead out of a folder given (links inside it are followed;
+    /// link loops are always detected).
+    #[arg(long)]
+    follow_links: bool,
     #[command(flatten)]
     section: SectionArgs,
 }
@@ -174,15 +178,28 @@ pub fn run(a: ScoreArgs) -> anyhow::Result<ExitCode> {
 
     // Phase 2: resolve files.
     let manifest = a.manifest.as_deref().map(Manifest::read).transpose()?;
+    let walk = batch::WalkOptions {
+        follow_links: a.follow_links,
+    };
     let inputs = if a.inputs.is_empty() {
-        batch::collect_inputs(&manifest.as_ref().unwrap().paths())
+        batch::collect_inputs_with(&manifest.as_ref().unwrap().paths(), &walk)
     } else {
-        batch::collect_inputs(&a.inputs)
+        batch::collect_inputs_with(&a.inputs, &walk)
     };
     if inputs.is_empty() {
         anyhow::bail!("no images found (png, jpg/jpeg, tif/tiff, bmp) in the given inputs");
     }
+    // Nothing the command reads may be replaced by what it writes.
+    super::util::protect(a.inputs.iter().map(PathBuf::as_path));
+    super::util::protect(a.manifest.as_deref());
+    super::util::protect(inputs.iter().map(|i| i.path.as_path()));
+    super::util::check_outputs(&[("--out", a.out.as_deref()), ("--json", a.json.as_deref())])?;
     if let Some(dir) = &a.overlays {
+        cutface::safe_out::check_dir(dir, "--overlays")?;
+        // Every overlay checked before the first image is scored: a refusal costs nothing.
+        for n in batch::overlay_files(&inputs, manifest.as_ref()) {
+            cutface::safe_out::check(&dir.join(n))?;
+        }
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
     let opts = BatchOptions {

@@ -49,6 +49,42 @@ pub struct SimulateArgs {
 }
 
 pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
+    let out = a.out.clone();
+    let r = run_inner(a);
+    fix_dump_modes(&out, 0);
+    r
+}
+
+/// The snapshot dumps are persisted from temporary files, which are created private (0600);
+/// results get the usual mode (0666 less the umask) like every other output.
+// TODO(lead): set the mode in `sim::output::SnapshotWriter::finish` itself, then drop this.
+fn fix_dump_modes(dir: &std::path::Path, depth: usize) {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in rd.flatten() {
+            let Ok(ft) = e.file_type() else { continue };
+            let p = e.path();
+            if ft.is_dir() && depth < 3 {
+                fix_dump_modes(&p, depth + 1);
+            } else if ft.is_file()
+                && (e.file_name() == names::PARTICLES_DUMP || e.file_name() == names::BONDS_DUMP)
+            {
+                if let Ok(m) = e.metadata() {
+                    if m.permissions().mode() & 0o777 == 0o600 {
+                        let mode = cutface::safe_out::file_mode();
+                        let _ = std::fs::set_permissions(&p, std::fs::Permissions::from_mode(mode));
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn run_inner(a: SimulateArgs) -> anyhow::Result<ExitCode> {
     if a.threads == Some(0) {
         bail!("--threads must be at least 1");
     }
@@ -61,7 +97,18 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
     if a.jobs == Some(0) {
         bail!("--jobs must be at least 1");
     }
-    if !axes.is_empty() || a.config.len() > 1 {
+    super::util::protect(a.config.iter().map(PathBuf::as_path));
+    let is_sweep = !axes.is_empty() || a.config.len() > 1;
+    if is_sweep && !a.no_resume && a.out.join("runs").is_dir() {
+        // A sweep folder is the sweep's own: run again, it skips the finished runs and
+        // rewrites its merged tables (README: resuming a sweep).
+        cutface::safe_out::check_dir(&a.out, "--out")?;
+        cutface::safe_out::own_dir(&a.out);
+    } else {
+        // Checked before the run, not after it: a finished run is never replaced by accident.
+        cutface::safe_out::check_run_dir(&a.out)?;
+    }
+    if is_sweep {
         if a.speed_check {
             bail!("--speed-check runs one shear scenario; it does not combine with --sweep or several --config");
         }

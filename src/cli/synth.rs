@@ -115,10 +115,19 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
         ..Default::default()
     };
     p.validate()?;
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("cannot create {}", a.out.display()))?;
     let digits = (a.n.max(1) as f64).log10().floor() as usize + 1;
     let digits = digits.max(3);
+    // Every file the run writes is checked before the first is generated: existing photos
+    // (or anything else of those names) are never replaced without --force.
+    cutface::safe_out::check_dir(&a.out, "--out")?;
+    cutface::safe_out::check(&a.out.join("manifest.csv"))?;
+    for i in 0..a.n {
+        let stem = format!("{}{:0digits$}", a.prefix, i + 1);
+        cutface::safe_out::check(&a.out.join(format!("{stem}.{}", format.extension())))?;
+        cutface::safe_out::check(&a.out.join(format!("{stem}.json")))?;
+    }
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create {}", a.out.display()))?;
     let rows: Vec<anyhow::Result<Vec<String>>> = (0..a.n)
         .into_par_iter()
         .map(|i| {

@@ -38,6 +38,8 @@ pub struct ToolArgs {
 }
 
 pub fn run(a: ToolArgs) -> anyhow::Result<ExitCode> {
+    super::util::protect(a.config.as_deref());
+    super::util::check_outputs(&[("--export", Some(a.export.as_path()))])?;
     // Phase 1: arguments without I/O.
     let unit_m = match a.unit.as_str() {
         "mm" => 1e-3,

@@ -178,6 +178,20 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<ExitCode> {
         }
         return Ok(ExitCode::SUCCESS);
     }
+    // Inputs are never replaced; the output folder is validate's own workspace when it holds
+    // a previous run (report.json or history.jsonl): its report and plots are replaced and
+    // the history appended to, run after run.
+    super::util::protect(a.measured.as_deref());
+    super::util::protect(a.effects.iter().map(PathBuf::as_path));
+    let model_file = a.model.strip_prefix("table:").unwrap_or(&a.model);
+    if model_file != "analytic" {
+        super::util::protect([std::path::Path::new(model_file)]);
+    }
+    cutface::safe_out::check_dir(&a.out, "--out")?;
+    if a.out.join("report.json").is_file() || a.out.join("history.jsonl").is_file() {
+        cutface::safe_out::own_dir(&a.out);
+    }
+    cutface::safe_out::check(&a.out.join("report.json"))?;
     let (data, spec, opts) = resolve(&a)?;
     let mut run = validate(&data, &spec, &opts).context("validate")?;
     if !a.no_plots {
