@@ -33,6 +33,12 @@ pub struct BatchOptions {
     pub max_pixels: u64,
     /// Folder for overlays.
     pub overlays: Option<PathBuf>,
+    /// Largest decoded image accepted, bytes (default
+    /// [`crate::limits::DEFAULT_MAX_DECODE_BYTES`], 2 GiB).
+    pub max_decode_bytes: u64,
+    /// Memory budget shared by the workers (default none: no waiting). Each worker reserves
+    /// the image's estimated scoring memory ([`crate::limits::scoring_bytes`]) before decoding.
+    pub budget: Option<std::sync::Arc<crate::limits::Budget>>,
 }
 
 impl Default for BatchOptions {
@@ -41,6 +47,8 @@ impl Default for BatchOptions {
             um_per_px: None,
             max_pixels: load::DEFAULT_MAX_PIXELS,
             overlays: None,
+            max_decode_bytes: crate::limits::DEFAULT_MAX_DECODE_BYTES,
+            budget: None,
         }
     }
 }
@@ -313,7 +321,16 @@ fn score_one_named(
                 cal = Some((u, CalibrationSource::Manifest));
             }
         }
-        let loaded = load::load(&input.path, opts.max_pixels)?;
+        let probe = load::probe(&input.path, opts.max_pixels, opts.max_decode_bytes)?;
+        // Held until the image and its buffers are gone (end of this closure).
+        let _mem = match &opts.budget {
+            Some(b) => Some(b.reserve(
+                &input.path,
+                crate::limits::scoring_bytes(probe.pixels(), probe.decoded_bytes),
+            )?),
+            None => None,
+        };
+        let loaded = load::load_with(&input.path, opts.max_pixels, opts.max_decode_bytes)?;
         if cal.is_none() {
             cal = loaded.tiff_um_per_px.map(|u| (u, CalibrationSource::Tiff));
         }

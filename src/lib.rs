@@ -9,6 +9,7 @@
 
 pub mod batch;
 pub mod error;
+pub mod limits;
 pub mod manifest;
 pub mod model;
 pub mod plot;

@@ -122,6 +122,14 @@ pub struct ScoreArgs {
     /// Largest image accepted, pixels.
     #[arg(long, default_value_t = 200_000_000)]
     max_pixels: u64,
+    /// Largest decoded image accepted, bytes (checked from the header before decoding).
+    #[arg(long, default_value_t = cutface::limits::DEFAULT_MAX_DECODE_BYTES)]
+    max_decode_bytes: u64,
+    /// Memory the workers may hold for images at once, MB; fewer images are scored at a time
+    /// when they are large (default: CUTFACE_MEMORY_BUDGET bytes, else 60 % of the memory
+    /// available).
+    #[arg(long)]
+    memory_budget_mb: Option<u64>,
     /// Exit with status 0 even when some images failed.
     #[arg(long)]
     allow_failures: bool,
@@ -206,6 +214,12 @@ pub fn run(a: ScoreArgs) -> anyhow::Result<ExitCode> {
         um_per_px: a.um_per_px,
         max_pixels: a.max_pixels,
         overlays: a.overlays.clone(),
+        max_decode_bytes: a.max_decode_bytes,
+        budget: Some(std::sync::Arc::new(cutface::limits::Budget::new(
+            a.memory_budget_mb
+                .map(|m| m.saturating_mul(1 << 20))
+                .unwrap_or_else(cutface::limits::default_budget_bytes),
+        ))),
     };
 
     let pb = progress(inputs.len(), a.quiet, "images");

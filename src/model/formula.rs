@@ -151,6 +151,11 @@ impl Expr {
     }
 }
 
+/// Longest formula accepted, characters.
+pub const MAX_FORMULA_CHARS: usize = 2000;
+/// Deepest parenthesis nesting accepted.
+pub const MAX_FORMULA_NESTING: usize = 32;
+
 impl Formula {
     /// Parses `text`. `key` names where it came from (e.g. `effects.toml: effect.temp.factor`)
     /// and starts every error message.
@@ -158,6 +163,37 @@ impl Formula {
         let err = |msg: String| Error::param(key, format!("formula `{text}`: {msg}"));
         if text.trim().is_empty() {
             return Err(err("is empty".into()));
+        }
+        // The parser, the compiler and the evaluator recurse over the tree: bounded depth and
+        // size keep a hostile formula from overflowing the stack.
+        let n = text.chars().count();
+        if n > MAX_FORMULA_CHARS {
+            let head: String = text.chars().take(40).collect();
+            return Err(Error::param(
+                key,
+                format!(
+                    "formula `{head}…` is {n} characters long, above the limit of \
+                     {MAX_FORMULA_CHARS}"
+                ),
+            ));
+        }
+        let mut depth = 0usize;
+        for (col, c) in text.chars().enumerate() {
+            match c {
+                '(' => depth += 1,
+                ')' => depth = depth.saturating_sub(1),
+                _ => {}
+            }
+            if depth > MAX_FORMULA_NESTING {
+                return Err(Error::param(
+                    key,
+                    format!(
+                        "formula nests parentheses deeper than {MAX_FORMULA_NESTING} levels \
+                         (at column {})",
+                        col + 1
+                    ),
+                ));
+            }
         }
         if let Some((col, tok, msg)) = lint_tokens(text) {
             return Err(err(format!(

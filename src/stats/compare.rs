@@ -426,6 +426,10 @@ pub fn compare(table: &Table, cfg: &CompareConfig) -> Result<CompareReport> {
     })
 }
 
+/// Largest magnitude of a compared value: the fourth power (Welch's degrees of freedom) stays
+/// finite with room for the sums.
+pub const MAX_ABS_VALUE: f64 = 1e60;
+
 fn metric_report(
     table: &Table,
     cfg: &CompareConfig,
@@ -468,6 +472,17 @@ fn metric_report(
             path,
             metric,
             format!("all {n} values are equal ({first}); nothing to compare"),
+        ));
+    }
+    // Welch's degrees of freedom square the variances (x⁴): above this the figures overflow.
+    if let Some(&big) = values.iter().flatten().find(|x| x.abs() > MAX_ABS_VALUE) {
+        return Err(Error::column(
+            path,
+            metric,
+            format!(
+                "value {big:e} is too large to compare (|x| ≤ {MAX_ABS_VALUE:e}); state the \
+                 column in a larger unit"
+            ),
         ));
     }
     let mut groups = Vec::with_capacity(k);

@@ -112,7 +112,19 @@ pub(crate) fn blocks(
             cur.time = Some(f64_at(path, i + 2, "TIME", v)?);
             i += 2;
         } else if item == "UNITS" {
-            cur.units = Some(value_line(i + 1, item)?.to_string());
+            let v = value_line(i + 1, item)?;
+            if !super::units::LAMMPS_STYLES.contains(&v) {
+                return Err(Error::parse(
+                    path,
+                    Some(i + 2),
+                    format!(
+                        "UNITS `{}` is not a LAMMPS unit style ({})",
+                        clip(v),
+                        super::units::LAMMPS_STYLES.join(", ")
+                    ),
+                ));
+            }
+            cur.units = Some(v.to_string());
             i += 2;
         } else if item == count_item {
             let v = value_line(i + 1, item)?;
@@ -351,13 +363,30 @@ fn snapshot(path: &Path, lines: &[&str], b: &Block) -> Result<RawSnapshot> {
         }
     };
     let bbox = if scaled {
-        Some(b.bbox.ok_or_else(|| {
+        let bx = b.bbox.ok_or_else(|| {
             Error::parse(
                 path,
                 hl,
                 "scaled coordinates but no `ITEM: BOX BOUNDS` in the snapshot",
             )
-        })?)
+        })?;
+        // Scaled coordinates through a box of no size would put every particle on one plane
+        // or point.
+        if let Some(d) =
+            (0..3).find(|&d| !(bx.hi[d] - bx.lo[d] > 0.0 && (bx.hi[d] - bx.lo[d]).is_finite()))
+        {
+            return Err(Error::parse(
+                path,
+                hl,
+                format!(
+                    "scaled coordinates but the box has no size along {} ({} to {})",
+                    ["x", "y", "z"][d],
+                    bx.lo[d],
+                    bx.hi[d]
+                ),
+            ));
+        }
+        Some(bx)
     } else {
         None
     };

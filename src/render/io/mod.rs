@@ -435,6 +435,30 @@ fn check(path: &Path, p: &Particles, unit: &UnitSource, flag: Option<LengthUnit>
             ));
         }
     }
+    if let Some(i) = p
+        .positions
+        .iter()
+        .position(|q| q.iter().any(|c| !c.is_finite()))
+    {
+        return Err(Error::parse(
+            path,
+            None,
+            format!("particle {} has a non-finite position", p.ids[i].0),
+        ));
+    }
+    if p.len() > 1 && p.positions.iter().all(|q| *q == p.positions[0]) {
+        return Err(Error::parse(
+            path,
+            None,
+            format!(
+                "all {} particles are at one point ({:e}, {:e}, {:e}); no stalk to render",
+                p.len(),
+                p.positions[0][0],
+                p.positions[0][1],
+                p.positions[0][2]
+            ),
+        ));
+    }
     let mut rs = p.radii.clone();
     rs.sort_by(f64::total_cmp);
     let med = rs[rs.len() / 2];

@@ -76,6 +76,11 @@ impl UnitSource {
     }
 }
 
+/// The unit styles of the LAMMPS `units` command.
+pub(crate) const LAMMPS_STYLES: [&str; 8] = [
+    "lj", "real", "metal", "si", "cgs", "electron", "micro", "nano",
+];
+
 /// A LAMMPS unit style (`ITEM: UNITS`) → source; `lj` (reduced units) says nothing about metres.
 pub(crate) fn lammps_style(style: &str) -> UnitSource {
     // (length m per unit, velocity m/s per unit) from the LAMMPS `units` command doc.

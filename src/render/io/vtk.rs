@@ -285,8 +285,20 @@ impl<'a> Toks<'a, '_> {
         t.parse::<usize>()
             .map_err(|_| Error::parse(self.path, Some(l), format!("{what}: `{t}` is not a count")))
     }
+    /// `a × b` values, refused (not wrapped) when the product overflows.
+    fn product(&self, a: usize, b: usize, what: &str) -> Result<usize> {
+        a.checked_mul(b).ok_or_else(|| {
+            Error::parse(
+                self.path,
+                Some(self.last_line),
+                format!("{what}: {a} × {b} values is more than any file holds"),
+            )
+        })
+    }
+    /// The next `n` tokens; a count beyond the tokens left is refused before anything is
+    /// allocated (the count comes from the file).
     fn take(&mut self, n: usize, what: &str) -> Result<Vec<(&'a str, usize)>> {
-        if self.i + n > self.t.len() {
+        if n > self.t.len() - self.i {
             return Err(Error::parse(
                 self.path,
                 Some(self.last_line),
@@ -359,11 +371,12 @@ fn cells(tk: &mut Toks, what: &str) -> Result<Vec<Vec<usize>>> {
     } else {
         // Legacy: `<what> nCells size`, then per cell `k id1 .. idk`.
         let v = tk.ints(b, what)?;
-        let mut out = Vec::with_capacity(a);
+        // `a` comes from the file: never more cells than values read.
+        let mut out = Vec::with_capacity(a.min(v.len()));
         let mut k = 0;
         while k < v.len() {
             let m = v[k];
-            if k + 1 + m > v.len() {
+            if m >= v.len() - k {
                 return Err(Error::parse(
                     tk.path,
                     Some(tk.last_line),
@@ -459,7 +472,7 @@ pub(crate) fn mesh<'a>(path: &Path, text: &'a str) -> Result<Mesh<'a>> {
             "POINTS" => {
                 let n = tk.count("POINTS")?;
                 tk.next("the POINTS type")?;
-                let v = tk.take(3 * n, "POINTS")?;
+                let v = tk.take(tk.product(3, n, "POINTS")?, "POINTS")?;
                 m.points = Some(Array {
                     name: "POINTS".into(),
                     ncomp: 3,
@@ -512,7 +525,8 @@ pub(crate) fn mesh<'a>(path: &Path, text: &'a str) -> Result<Mesh<'a>> {
                             tk.next("")?;
                             tk.next("the LOOKUP_TABLE name")?;
                         }
-                        let v = tk.take(ncomp * nattr, &format!("SCALARS {name}"))?;
+                        let what = format!("SCALARS {name}");
+                        let v = tk.take(tk.product(ncomp, nattr, &what)?, &what)?;
                         arrays.push(Array {
                             name: name.into(),
                             ncomp,
@@ -522,7 +536,8 @@ pub(crate) fn mesh<'a>(path: &Path, text: &'a str) -> Result<Mesh<'a>> {
                     "VECTORS" | "NORMALS" | "TENSORS" => {
                         tk.next("the data type")?;
                         let c = if kw == "TENSORS" { 9 } else { 3 };
-                        let v = tk.take(c * nattr, &format!("{kw} {name}"))?;
+                        let what = format!("{kw} {name}");
+                        let v = tk.take(tk.product(c, nattr, &what)?, &what)?;
                         arrays.push(Array {
                             name: name.into(),
                             ncomp: c,
@@ -532,7 +547,8 @@ pub(crate) fn mesh<'a>(path: &Path, text: &'a str) -> Result<Mesh<'a>> {
                     "TEXTURE_COORDINATES" => {
                         let c = tk.count("the dimension")?;
                         tk.next("the data type")?;
-                        let v = tk.take(c * nattr, &format!("{kw} {name}"))?;
+                        let what = format!("{kw} {name}");
+                        let v = tk.take(tk.product(c, nattr, &what)?, &what)?;
                         arrays.push(Array {
                             name: name.into(),
                             ncomp: c,
@@ -541,7 +557,8 @@ pub(crate) fn mesh<'a>(path: &Path, text: &'a str) -> Result<Mesh<'a>> {
                     }
                     "COLOR_SCALARS" => {
                         let c = tk.count("the number of values")?;
-                        let v = tk.take(c * nattr, &format!("{kw} {name}"))?;
+                        let what = format!("{kw} {name}");
+                        let v = tk.take(tk.product(c, nattr, &what)?, &what)?;
                         arrays.push(Array {
                             name: name.into(),
                             ncomp: c,
@@ -556,7 +573,8 @@ pub(crate) fn mesh<'a>(path: &Path, text: &'a str) -> Result<Mesh<'a>> {
                             let c = tk.count(&format!("the components of `{an}`"))?;
                             let nt = tk.count(&format!("the tuples of `{an}`"))?;
                             tk.next(&format!("the type of `{an}`"))?;
-                            let v = tk.take(c * nt, &format!("FIELD array `{an}`"))?;
+                            let what = format!("FIELD array `{an}`");
+                            let v = tk.take(tk.product(c, nt, &what)?, &what)?;
                             arrays.push(Array {
                                 name: an.into(),
                                 ncomp: c,
@@ -573,7 +591,7 @@ pub(crate) fn mesh<'a>(path: &Path, text: &'a str) -> Result<Mesh<'a>> {
             "LOOKUP_TABLE" => {
                 tk.next("the table name")?;
                 let n = tk.count("the table size")?;
-                tk.take(4 * n, "LOOKUP_TABLE")?;
+                tk.take(tk.product(4, n, "LOOKUP_TABLE")?, "LOOKUP_TABLE")?;
             }
             other => {
                 return Err(Error::parse(
@@ -615,9 +633,16 @@ pub(crate) fn parse(path: &Path, text: &str) -> Result<RawSnapshot> {
     let mut p = m.particles(path)?;
     if !m.lines.is_empty() {
         let lb = m.line_bonds(path)?;
+        let n = p.len();
+        if let Some(&(a, b, _)) = lb.iter().find(|&&(a, b, _)| a >= n || b >= n) {
+            return Err(Error::parse(
+                path,
+                None,
+                format!("a bond line names point {} beyond the {n} points", a.max(b)),
+            ));
+        }
         p.bonds = Some(
             lb.into_iter()
-                .filter(|&(a, b, _)| a < p.len() && b < p.len())
                 .map(|(a, b, intact)| Bond {
                     a: p.ids[a],
                     b: p.ids[b],

@@ -87,12 +87,22 @@ fn mesh<'a>(path: &Path, doc: &'a roxmltree::Document<'a>) -> Result<Mesh<'a>> {
     for piece in root.descendants().filter(|n| n.has_tag_name("Piece")) {
         let pl = line_of(doc, piece.range().start);
         let attr = |k: &str| -> Result<usize> {
-            match piece.attribute(k) {
-                None => Ok(0),
+            let n: usize = match piece.attribute(k) {
+                None => 0,
                 Some(v) => v.parse().map_err(|_| {
                     Error::parse(path, Some(pl), format!("Piece {k}=\"{v}\" is not a count"))
-                }),
+                })?,
+            };
+            // No file holds more items than bytes; this also keeps the sums and products
+            // below far from overflowing.
+            if n > doc.input_text().len() {
+                return Err(Error::parse(
+                    path,
+                    Some(pl),
+                    format!("Piece {k}=\"{n}\" is more than the file can hold"),
+                ));
             }
+            Ok(n)
         };
         let np = attr("NumberOfPoints")?;
         let nv = attr("NumberOfVerts")?;
@@ -178,9 +188,20 @@ fn mesh<'a>(path: &Path, doc: &'a roxmltree::Document<'a>) -> Result<Mesh<'a>> {
                             ));
                         }
                         if end - start == 2 {
+                            let (a, b) = (c[start], c[start + 1]);
+                            if a >= np || b >= np {
+                                return Err(Error::parse(
+                                    path,
+                                    conn.toks.get(start).map(|t| t.1),
+                                    format!(
+                                        "a line names point {} beyond the piece's {np} points",
+                                        a.max(b)
+                                    ),
+                                ));
+                            }
                             m.lines.push((
-                                npoints_total + c[start],
-                                npoints_total + c[start + 1],
+                                npoints_total + a,
+                                npoints_total + b,
                                 ncells_total + nv + k,
                             ));
                         }
@@ -218,9 +239,16 @@ pub(crate) fn parse(path: &Path, text: &str) -> Result<RawSnapshot> {
     let mut p = m.particles(path)?;
     if !m.lines.is_empty() {
         let lb = m.line_bonds(path)?;
+        let n = p.len();
+        if let Some(&(a, b, _)) = lb.iter().find(|&&(a, b, _)| a >= n || b >= n) {
+            return Err(Error::parse(
+                path,
+                None,
+                format!("a bond line names point {} beyond the {n} points", a.max(b)),
+            ));
+        }
         p.bonds = Some(
             lb.into_iter()
-                .filter(|&(a, b, _)| a < p.len() && b < p.len())
                 .map(|(a, b, intact)| Bond {
                     a: p.ids[a],
                     b: p.ids[b],
