@@ -1,6 +1,8 @@
 //! The one integration-test binary; each module tests one area end to end.
 
 mod cut;
+mod fuzz;
+mod reliability;
 mod render;
 mod score_cli;
 mod section;
