@@ -117,10 +117,9 @@ fn mutate(text: &str, rng: &mut ChaCha8Rng) -> String {
 /// Runs `f` on `n` mutations of `seed`, failing (with the input saved) on a panic; returns the
 /// number of inputs accepted.
 fn fuzz(name: &str, seed: &str, n: usize, mut f: impl FnMut(&str)) -> usize {
-    let mut rng = ChaCha8Rng::seed_from_u64(
-        name.bytes()
-            .fold(1469598103934665603u64, |h, b| (h ^ b as u64).wrapping_mul(1099511628211)),
-    );
+    let mut rng = ChaCha8Rng::seed_from_u64(name.bytes().fold(1469598103934665603u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(1099511628211)
+    }));
     let mut ok = 0;
     for i in 0..n {
         let m = mutate(seed, &mut rng);
@@ -129,7 +128,10 @@ fn fuzz(name: &str, seed: &str, n: usize, mut f: impl FnMut(&str)) -> usize {
             std::fs::create_dir_all(&dir).unwrap();
             let p = dir.join(format!("{name}-{i}"));
             std::fs::write(&p, &m).unwrap();
-            panic!("{name}: mutation {i} panicked; input saved to {}", p.display());
+            panic!(
+                "{name}: mutation {i} panicked; input saved to {}",
+                p.display()
+            );
         }
         ok += 1;
     }
@@ -140,7 +142,9 @@ fn seeds(dir: &Path) -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().path())
-        .filter(|p| p.is_file() && !p.ends_with("README.md") && !p.to_string_lossy().contains("in."))
+        .filter(|p| {
+            p.is_file() && !p.ends_with("README.md") && !p.to_string_lossy().contains("in.")
+        })
         .collect();
     v.sort();
     v
@@ -189,7 +193,11 @@ fn bond_readers_survive_mutations() {
         radii: vec![5e-4; 64],
         ..Particles::default()
     };
-    for name in ["lammps_dump_local_example.txt", "bonds_example.vtp", "liggghts_dump_0.vtk"] {
+    for name in [
+        "lammps_dump_local_example.txt",
+        "bonds_example.vtp",
+        "liggghts_dump_0.vtk",
+    ] {
         let seed = std::fs::read_to_string(f.join(name)).unwrap();
         let target = d.path().join(name);
         fuzz(&format!("bonds-{name}"), &seed, cases(), |m| {
@@ -227,7 +235,12 @@ fn manifest_and_table_readers_survive_mutations() {
 #[test]
 fn scenario_parser_survives_mutations() {
     let dir = crate::util::fixtures().join("scenarios");
-    for name in ["shear.toml", "cut.toml", "cut_small.toml", "geometry_table.toml"] {
+    for name in [
+        "shear.toml",
+        "cut.toml",
+        "cut_small.toml",
+        "geometry_table.toml",
+    ] {
         let p = dir.join(name);
         let seed = std::fs::read_to_string(&p).unwrap();
         fuzz(name, &seed, cases(), |m| {
@@ -300,11 +313,23 @@ fn vtk_counts_of_u64_max_are_errors_not_panics() {
 #[test]
 fn degenerate_particle_files_are_refused_with_the_cause() {
     for (name, want) in [
-        ("vtk_bond_past_points.vtk", "names point 7 beyond the 2 points"),
+        (
+            "vtk_bond_past_points.vtk",
+            "names point 7 beyond the 2 points",
+        ),
         ("vtp_bond_past_points.vtp", "names point 7 beyond"),
-        ("lammps_scaled_box_zero_size.dump", "box has no size along x"),
-        ("lammps_all_on_one_point.dump", "all 3 particles are at one point"),
-        ("lammps_unknown_units.dump", "UNITS `furlongs` is not a LAMMPS unit style"),
+        (
+            "lammps_scaled_box_zero_size.dump",
+            "box has no size along x",
+        ),
+        (
+            "lammps_all_on_one_point.dump",
+            "all 3 particles are at one point",
+        ),
+        (
+            "lammps_unknown_units.dump",
+            "UNITS `furlongs` is not a LAMMPS unit style",
+        ),
     ] {
         let e = read_err(name);
         assert!(e.contains(want), "{name}: {e}");
@@ -314,12 +339,16 @@ fn degenerate_particle_files_are_refused_with_the_cause() {
 /// Issue 12, point 6: a formula with 20,000 nested parentheses overflowed the stack.
 #[test]
 fn deeply_nested_formula_is_an_error() {
-    let text = std::fs::read_to_string(regressions().join("formula_20000_parentheses.txt")).unwrap();
+    let text =
+        std::fs::read_to_string(regressions().join("formula_20000_parentheses.txt")).unwrap();
     let e = Formula::parse(text.trim(), "effects.toml: effect.x.factor")
         .err()
         .expect("refused")
         .to_string();
-    assert!(e.contains("40001 characters long, above the limit of 2000"), "{e}");
+    assert!(
+        e.contains("40001 characters long, above the limit of 2000"),
+        "{e}"
+    );
     // Nesting within the length limit: 33 levels refused at the 33rd `(`, 32 accepted.
     let deep = |n: usize| format!("{}x{}", "(".repeat(n), ")".repeat(n));
     let e = Formula::parse(&deep(33), "k").err().unwrap().to_string();
@@ -363,7 +392,10 @@ fn compare_refuses_values_too_large_for_the_statistics() {
     };
     let r = catch_unwind(AssertUnwindSafe(|| cutface::stats::compare(&t, &cfg)));
     let e = r.expect("no panic").err().expect("refused").to_string();
-    assert!(e.contains("too large to compare") && e.contains("1e80"), "{e}");
+    assert!(
+        e.contains("too large to compare") && e.contains("1e80"),
+        "{e}"
+    );
     // Just under the limit the figures are finite: 1e59-scale groups compare fine.
     let mut ok = t.clone();
     for r in ok.rows.iter_mut().take(3) {

@@ -42,18 +42,36 @@ fn overlays_into_the_input_folder_are_refused_and_photos_survive() {
     let d = tempfile::tempdir().unwrap();
     photos(d.path());
     let before = snapshot(&d.path().join("photos"));
-    let o = run_in(d.path(), &["score", "photos", "--overlays", "photos", "--quiet"]);
+    let o = run_in(
+        d.path(),
+        &["score", "photos", "--overlays", "photos", "--quiet"],
+    );
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(stderr(&o).contains("inside the input folder"), "{}", text(&o));
+    assert!(
+        stderr(&o).contains("inside the input folder"),
+        "{}",
+        text(&o)
+    );
     assert_eq!(snapshot(&d.path().join("photos")), before);
     // Photos listed by a manifest, overlays into their folder: an overlay that would have
     // the photo's own name is refused before anything is scored.
     let o = run_in(
         d.path(),
-        &["score", "--manifest", "photos/manifest.csv", "--overlays", "photos", "--quiet"],
+        &[
+            "score",
+            "--manifest",
+            "photos/manifest.csv",
+            "--overlays",
+            "photos",
+            "--quiet",
+        ],
     );
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(stderr(&o).contains("is an input of this command"), "{}", text(&o));
+    assert!(
+        stderr(&o).contains("is an input of this command"),
+        "{}",
+        text(&o)
+    );
     assert_eq!(snapshot(&d.path().join("photos")), before);
 }
 
@@ -67,24 +85,43 @@ fn an_output_naming_an_input_is_refused() {
     let png = std::fs::read(p.join("photos/s001.png")).unwrap();
     let o = run_in(p, &["score", "photos/s001.png", "--out", "photos/s001.png"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(stderr(&o).contains("is an input of this command"), "{}", text(&o));
+    assert!(
+        stderr(&o).contains("is an input of this command"),
+        "{}",
+        text(&o)
+    );
     assert_eq!(std::fs::read(p.join("photos/s001.png")).unwrap(), png);
     std::fs::hard_link(p.join("photos/s001.png"), p.join("hard.csv")).unwrap();
-    let o = run_in(p, &["score", "photos/s001.png", "--out", "hard.csv", "--force"]);
-    assert!(stderr(&o).contains("is an input"), "--force never replaces an input: {}", text(&o));
+    let o = run_in(
+        p,
+        &["score", "photos/s001.png", "--out", "hard.csv", "--force"],
+    );
+    assert!(
+        stderr(&o).contains("is an input"),
+        "--force never replaces an input: {}",
+        text(&o)
+    );
 
     let dump = crate::util::fixtures().join("formats/lammps_dump_custom_example.txt");
     std::fs::copy(&dump, p.join("p.dump")).unwrap();
     let o = run_in(p, &["render", "p.dump", "--out", "p.dump"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(stderr(&o).contains("p.dump: is an input"), "{}", text(&o));
-    assert_eq!(std::fs::read(p.join("p.dump")).unwrap(), std::fs::read(&dump).unwrap());
+    assert_eq!(
+        std::fs::read(p.join("p.dump")).unwrap(),
+        std::fs::read(&dump).unwrap()
+    );
 
     std::fs::write(p.join("t.csv"), "tool,ra_c_px\na,1\na,2\nb,3\nb,4\n").unwrap();
-    let o = run_in(p, &["compare", "t.csv", "--metric", "ra_c_px", "--out", "t.csv"]);
+    let o = run_in(
+        p,
+        &["compare", "t.csv", "--metric", "ra_c_px", "--out", "t.csv"],
+    );
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(stderr(&o).contains("t.csv: is an input"), "{}", text(&o));
-    assert!(std::fs::read_to_string(p.join("t.csv")).unwrap().starts_with("tool,ra_c_px\n"));
+    assert!(std::fs::read_to_string(p.join("t.csv"))
+        .unwrap()
+        .starts_with("tool,ra_c_px\n"));
 }
 
 /// Point 1: `--out` naming a symlink, a FIFO or a device replaced the node by a regular file;
@@ -98,30 +135,70 @@ fn links_fifos_devices_and_existing_files_are_never_replaced() {
     std::os::unix::fs::symlink("target.csv", p.join("link.csv")).unwrap();
     let o = run_in(p, &["score", "photos", "--out", "link.csv", "--quiet"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(stderr(&o).contains("link.csv: is a symbolic link"), "{}", text(&o));
-    assert!(std::fs::symlink_metadata(p.join("link.csv")).unwrap().file_type().is_symlink());
+    assert!(
+        stderr(&o).contains("link.csv: is a symbolic link"),
+        "{}",
+        text(&o)
+    );
+    assert!(std::fs::symlink_metadata(p.join("link.csv"))
+        .unwrap()
+        .file_type()
+        .is_symlink());
     assert!(!p.join("target.csv").exists());
 
     let fifo = p.join("fifo");
-    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
     let o = run_in(p, &["score", "photos", "--out", "fifo", "--quiet"]);
     assert!(stderr(&o).contains("fifo: is a FIFO"), "{}", text(&o));
-    let o = run_in(p, &["score", "photos", "--out", "/dev/null", "--quiet", "--force"]);
-    assert!(stderr(&o).contains("/dev/null: is a device"), "{}", text(&o));
+    let o = run_in(
+        p,
+        &[
+            "score",
+            "photos",
+            "--out",
+            "/dev/null",
+            "--quiet",
+            "--force",
+        ],
+    );
+    assert!(
+        stderr(&o).contains("/dev/null: is a device"),
+        "{}",
+        text(&o)
+    );
 
     // An existing file: refused without --force (nothing written), replaced with it.
     std::fs::write(p.join("s.csv"), "mine\n").unwrap();
     let o = run_in(p, &["score", "photos", "--out", "s.csv", "--quiet"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(stderr(&o).contains("s.csv: already exists; --force replaces it"), "{}", text(&o));
+    assert!(
+        stderr(&o).contains("s.csv: already exists; --force replaces it"),
+        "{}",
+        text(&o)
+    );
     assert_eq!(std::fs::read_to_string(p.join("s.csv")).unwrap(), "mine\n");
-    let o = run_in(p, &["score", "photos", "--out", "s.csv", "--quiet", "--force"]);
+    let o = run_in(
+        p,
+        &["score", "photos", "--out", "s.csv", "--quiet", "--force"],
+    );
     assert!(o.status.success(), "{}", text(&o));
-    assert!(std::fs::read_to_string(p.join("s.csv")).unwrap().starts_with("sample,"));
+    assert!(std::fs::read_to_string(p.join("s.csv"))
+        .unwrap()
+        .starts_with("sample,"));
 
     // synth over existing photos: refused before the first file is generated.
     let before = snapshot(&p.join("photos"));
-    let o = run_in(p, &["synth", "--out", "photos", "--n", "3", "--seed", "9", "--width", "400", "--height", "300"]);
+    let o = run_in(
+        p,
+        &[
+            "synth", "--out", "photos", "--n", "3", "--seed", "9", "--width", "400", "--height",
+            "300",
+        ],
+    );
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(stderr(&o).contains("already exists"), "{}", text(&o));
     assert_eq!(snapshot(&p.join("photos")), before);
@@ -136,10 +213,22 @@ fn outputs_get_the_usual_mode_under_the_umask() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
     photos(p);
-    let cmd = format!("umask 027; exec '{}' score photos --out s.csv --quiet", bin().display());
-    let st = Command::new("sh").arg("-c").arg(&cmd).current_dir(p).status().unwrap();
+    let cmd = format!(
+        "umask 027; exec '{}' score photos --out s.csv --quiet",
+        bin().display()
+    );
+    let st = Command::new("sh")
+        .arg("-c")
+        .arg(&cmd)
+        .current_dir(p)
+        .status()
+        .unwrap();
     assert!(st.success());
-    let mode = std::fs::metadata(p.join("s.csv")).unwrap().permissions().mode() & 0o777;
+    let mode = std::fs::metadata(p.join("s.csv"))
+        .unwrap()
+        .permissions()
+        .mode()
+        & 0o777;
     assert_eq!(mode, 0o640, "{mode:o}");
 }
 
@@ -176,16 +265,36 @@ fn link_loops_end_and_links_out_of_the_tree_are_reported() {
     assert_eq!(status.code(), Some(1));
     let t = Table::read_csv(&p.join("s.csv")).unwrap();
     let status_of = |s: &str| {
-        let r = t.rows.iter().position(|r| r[0] == s).unwrap_or_else(|| panic!("{s}: {t:?}"));
-        (t.get(r, "status").unwrap().to_string(), t.get(r, "error").unwrap().to_string())
+        let r = t
+            .rows
+            .iter()
+            .position(|r| r[0] == s)
+            .unwrap_or_else(|| panic!("{s}: {t:?}"));
+        (
+            t.get(r, "status").unwrap().to_string(),
+            t.get(r, "error").unwrap().to_string(),
+        )
     };
     assert_eq!(status_of("a").0, "ok");
     let (st, err) = status_of("out");
     assert_eq!(st, "failed");
-    assert!(err.contains("leads out of the folder") && err.contains("--follow-links"), "{err}");
+    assert!(
+        err.contains("leads out of the folder") && err.contains("--follow-links"),
+        "{err}"
+    );
     // `up` leads out of the tree (to the temp dir), the loop ends in a broken/looping link.
     assert!(t.rows.len() <= 4, "{:?}", t.rows);
-    let o = run_in(p, &["score", "tree", "--out", "f.csv", "--quiet", "--follow-links"]);
+    let o = run_in(
+        p,
+        &[
+            "score",
+            "tree",
+            "--out",
+            "f.csv",
+            "--quiet",
+            "--follow-links",
+        ],
+    );
     let t = Table::read_csv(&p.join("f.csv")).unwrap();
     let r = t.rows.iter().position(|r| r[0] == "out").unwrap();
     assert_eq!(t.get(r, "status"), Some("ok"), "{}", text(&o));
@@ -200,15 +309,48 @@ fn overlay_names_are_unique_per_sample() {
     std::fs::create_dir_all(p.join("in/a")).unwrap();
     std::fs::copy(p.join("photos/s001.png"), p.join("in/a/b.png")).unwrap();
     std::fs::copy(p.join("photos/s002.png"), p.join("in/a__b.png")).unwrap();
-    let o = run_in(p, &["score", "in", "--overlays", "ov", "--out", "s.csv", "--quiet"]);
+    let o = run_in(
+        p,
+        &[
+            "score",
+            "in",
+            "--overlays",
+            "ov",
+            "--out",
+            "s.csv",
+            "--quiet",
+        ],
+    );
     assert!(o.status.success(), "{}", text(&o));
-    let names: Vec<String> = snapshot(&p.join("ov")).into_iter().map(|(n, _)| n).collect();
+    let names: Vec<String> = snapshot(&p.join("ov"))
+        .into_iter()
+        .map(|(n, _)| n)
+        .collect();
     assert_eq!(names.len(), 2, "{names:?}");
-    assert!(names.iter().all(|n| n.starts_with("a__b-") && n.ends_with(".png")), "{names:?}");
+    assert!(
+        names
+            .iter()
+            .all(|n| n.starts_with("a__b-") && n.ends_with(".png")),
+        "{names:?}"
+    );
     // Deterministic: a second run names them the same.
-    let o = run_in(p, &["score", "in", "--overlays", "ov2", "--out", "s2.csv", "--quiet"]);
+    let o = run_in(
+        p,
+        &[
+            "score",
+            "in",
+            "--overlays",
+            "ov2",
+            "--out",
+            "s2.csv",
+            "--quiet",
+        ],
+    );
     assert!(o.status.success());
-    let again: Vec<String> = snapshot(&p.join("ov2")).into_iter().map(|(n, _)| n).collect();
+    let again: Vec<String> = snapshot(&p.join("ov2"))
+        .into_iter()
+        .map(|(n, _)| n)
+        .collect();
     assert_eq!(names, again);
 }
 
@@ -230,7 +372,11 @@ fn a_hostile_particle_file_is_a_failed_row_and_the_batch_goes_on() {
     let t = Table::read_csv(&p.join("r.csv")).unwrap();
     let bad = t.rows.iter().position(|r| r[0] == "bad").unwrap();
     assert_eq!(t.get(bad, "status"), Some("failed"));
-    assert!(t.get(bad, "error").unwrap().contains("bad.vtk:"), "{:?}", t.rows[bad]);
+    assert!(
+        t.get(bad, "error").unwrap().contains("bad.vtk:"),
+        "{:?}",
+        t.rows[bad]
+    );
     assert!(t.rows.iter().any(|r| r[0].starts_with("good")));
 }
 
@@ -243,20 +389,76 @@ fn decode_bytes_and_memory_budget_limits_fail_the_row() {
     let p = d.path();
     photos(p);
     // 400 × 300 RGB8 = 360 000 bytes decoded.
-    let o = run_in(p, &["score", "photos/s001.png", "--max-decode-bytes", "359999", "--out", "a.csv"]);
+    let o = run_in(
+        p,
+        &[
+            "score",
+            "photos/s001.png",
+            "--max-decode-bytes",
+            "359999",
+            "--out",
+            "a.csv",
+        ],
+    );
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let t = Table::read_csv(&p.join("a.csv")).unwrap();
     let e = t.get(0, "error").unwrap();
-    assert!(e.contains("0 MB decoded") && e.contains("--max-decode-bytes"), "{e}");
-    let o = run_in(p, &["score", "photos/s001.png", "--max-decode-bytes", "360000", "--out", "b.csv"]);
-    assert!(o.status.success(), "exactly at the limit passes: {}", text(&o));
+    assert!(
+        e.contains("0 MB decoded") && e.contains("--max-decode-bytes"),
+        "{e}"
+    );
+    let o = run_in(
+        p,
+        &[
+            "score",
+            "photos/s001.png",
+            "--max-decode-bytes",
+            "360000",
+            "--out",
+            "b.csv",
+        ],
+    );
+    assert!(
+        o.status.success(),
+        "exactly at the limit passes: {}",
+        text(&o)
+    );
     // Scoring needs ≈ 360 000 + 14 × 120 000 bytes ≈ 2 MB: a 1 MB budget refuses it.
-    let o = run_in(p, &["score", "photos", "--memory-budget-mb", "1", "--out", "c.csv"]);
+    let o = run_in(
+        p,
+        &[
+            "score",
+            "photos",
+            "--memory-budget-mb",
+            "1",
+            "--out",
+            "c.csv",
+        ],
+    );
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let t = Table::read_csv(&p.join("c.csv")).unwrap();
-    assert!(t.get(0, "error").unwrap().contains("above the memory budget of 1 MB"));
-    let o = run_in(p, &["score", "photos", "--memory-budget-mb", "3", "--threads", "2", "--out", "e.csv"]);
-    assert!(o.status.success(), "a budget for one image at a time still scores all: {}", text(&o));
+    assert!(t
+        .get(0, "error")
+        .unwrap()
+        .contains("above the memory budget of 1 MB"));
+    let o = run_in(
+        p,
+        &[
+            "score",
+            "photos",
+            "--memory-budget-mb",
+            "3",
+            "--threads",
+            "2",
+            "--out",
+            "e.csv",
+        ],
+    );
+    assert!(
+        o.status.success(),
+        "a budget for one image at a time still scores all: {}",
+        text(&o)
+    );
 }
 
 /// Point 5: a JPEG cut to 25 % of its bytes scored `ok` (Ra_c 10.1 px against 2.75 px).
@@ -264,7 +466,13 @@ fn decode_bytes_and_memory_budget_limits_fail_the_row() {
 fn truncated_jpeg_is_failed_truncated() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
-    let o = run_in(p, &["synth", "--out", "j", "--n", "1", "--width", "400", "--height", "300", "--format", "jpg"]);
+    let o = run_in(
+        p,
+        &[
+            "synth", "--out", "j", "--n", "1", "--width", "400", "--height", "300", "--format",
+            "jpg",
+        ],
+    );
     assert!(o.status.success(), "{}", text(&o));
     let whole = std::fs::read(p.join("j/s001.jpg")).unwrap();
     std::fs::write(p.join("cut.jpg"), &whole[..whole.len() / 4]).unwrap();
@@ -273,7 +481,11 @@ fn truncated_jpeg_is_failed_truncated() {
     let t = Table::read_csv(&p.join("s.csv")).unwrap();
     let r = t.rows.iter().position(|r| r[0] == "cut").unwrap();
     assert_eq!(t.get(r, "status"), Some("failed"));
-    assert!(t.get(r, "error").unwrap().contains("truncated"), "{:?}", t.rows[r]);
+    assert!(
+        t.get(r, "error").unwrap().contains("truncated"),
+        "{:?}",
+        t.rows[r]
+    );
     let w = t.rows.iter().position(|r| r[0] == "s001").unwrap();
     assert_eq!(t.get(w, "status"), Some("ok"));
 }
@@ -288,7 +500,10 @@ fn manifest_nan_stops_the_command_naming_the_cell() {
     let o = run_in(p, &["score", "--manifest", "m.csv", "--quiet"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     let e = stderr(&o);
-    assert!(e.contains("m.csv: column `um_per_px`: line 2: `NaN` is not a finite number"), "{e}");
+    assert!(
+        e.contains("m.csv: column `um_per_px`: line 2: `NaN` is not a finite number"),
+        "{e}"
+    );
 }
 
 /// Point 6: `compare` with a value ≥ ~1e80 panicked inside statrs.
@@ -296,7 +511,11 @@ fn manifest_nan_stops_the_command_naming_the_cell() {
 fn compare_with_huge_values_is_a_clear_error() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
-    std::fs::write(p.join("t.csv"), "tool,ra_c_px\na,1e80\na,2e80\na,3e80\nb,1\nb,2\nb,3\n").unwrap();
+    std::fs::write(
+        p.join("t.csv"),
+        "tool,ra_c_px\na,1e80\na,2e80\na,3e80\nb,1\nb,2\nb,3\n",
+    )
+    .unwrap();
     let o = run_in(p, &["compare", "t.csv", "--metric", "ra_c_px"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(stderr(&o).contains("too large to compare"), "{}", text(&o));
@@ -317,11 +536,20 @@ fn error_lines_are_single_bounded_and_a_failed_output_writes_nothing() {
     let o = run_in(p, &["score", "--manifest", "m.csv"]);
     let e = stderr(&o);
     assert_eq!(o.status.code(), Some(2));
-    assert!(e.len() < 1000 && e.contains("more characters)"), "{} bytes", e.len());
+    assert!(
+        e.len() < 1000 && e.contains("more characters)"),
+        "{} bytes",
+        e.len()
+    );
     // --json into a folder: refused before the CSV is written.
     photos(p);
     std::fs::create_dir(p.join("dir.json")).unwrap();
-    let o = run_in(p, &["score", "photos", "--out", "s.csv", "--json", "dir.json", "--quiet"]);
+    let o = run_in(
+        p,
+        &[
+            "score", "photos", "--out", "s.csv", "--json", "dir.json", "--quiet",
+        ],
+    );
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(stderr(&o).contains("dir.json: is a folder"), "{}", text(&o));
     assert!(!p.join("s.csv").exists());

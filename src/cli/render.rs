@@ -441,7 +441,12 @@ fn render_file(
         Err(e) => return Ok(vec![row(base, no_extra(), um, Err(e.to_string()))]),
     };
     let mut out = Vec::new();
-    for f in batch::run_snapshots(path, &snaps, &params) {
+    // One snapshot at a time: its rendered images (the bulk of the memory) are written and
+    // dropped before the next snapshot is rendered (`--timestep all`).
+    let faces = snaps
+        .iter()
+        .flat_map(|s| batch::run_snapshots(path, std::slice::from_ref(s), &params));
+    for f in faces {
         let name = sample_name(&base, &f, both);
         // The file name: the file's unique tag, then what the face adds to the base name.
         let file = format!("{tag}{}.png", &name[base.len()..]);

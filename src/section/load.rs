@@ -143,7 +143,14 @@ pub fn load_with(path: &Path, max_pixels: u64, max_decode_bytes: u64) -> Result<
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(pr.width);
     limits.max_image_height = Some(pr.height);
-    limits.max_alloc = Some(pr.decoded_bytes.saturating_mul(2).max(1 << 20));
+    // Decoders allocate beyond the pixels (TIFF strips, PNG rows): the old bound of 16 bytes
+    // per pixel, already capped by the decode limit above.
+    limits.max_alloc = Some(
+        pr.decoded_bytes
+            .saturating_mul(2)
+            .max(pr.pixels().saturating_mul(16))
+            .max(1 << 20),
+    );
     r.limits(limits);
     let image = r
         .decode()

@@ -15,7 +15,10 @@ fn fx(name: &str) -> String {
 }
 
 fn run(dir: &Path, args: &[&str]) -> (std::process::Output, Option<Table>) {
-    let o = util::run_in(dir, args);
+    // The tests rerun into one scores.csv: replacing it is asked for (docs/reliability.md).
+    let mut args = args.to_vec();
+    args.push("--force");
+    let o = util::run_in(dir, &args);
     let t = Table::read_csv(&dir.join("scores.csv")).ok();
     (o, t)
 }

@@ -279,7 +279,10 @@ fn same_inputs_and_seed_give_identical_outputs() {
     let run = |out: &str, seed: &str| {
         let o = run_in(
             d.path(),
-            &["compare", "s.csv", "--json", out, "--seed", seed, "-q"],
+            // Reruns into a.json: replacing it is asked for.
+            &[
+                "compare", "s.csv", "--json", out, "--seed", seed, "-q", "--force",
+            ],
         );
         assert!(o.status.success(), "{}", text(&o));
         assert!(o.stdout.is_empty());
