@@ -75,6 +75,18 @@ pub struct Dataset {
     pub sd: Vec<Option<Vec<f64>>>,
 }
 
+/// The kept rows of a table, by index.
+struct Kept<'a> {
+    t: &'a Table,
+    keep: &'a [usize],
+}
+
+impl<'a> Kept<'a> {
+    fn rows(&self) -> impl Iterator<Item = &'a Vec<String>> + '_ {
+        self.keep.iter().map(|&i| &self.t.rows[i])
+    }
+}
+
 impl Dataset {
     /// Reads a table file.
     pub fn read(path: &Path, roles: &Roles) -> Result<Dataset> {
@@ -139,11 +151,8 @@ impl Dataset {
             }
             keep.push(i);
         }
-        let sub = Table {
-            columns: t.columns.clone(),
-            rows: keep.iter().map(|&i| t.rows[i].clone()).collect(),
-            path: t.path.clone(),
-        };
+        // The kept rows by index: a copy of a large table would double the peak memory.
+        let sub = Kept { t, keep: &keep };
         let lines: Vec<usize> = keep.iter().map(|i| i + 2).collect();
         let col_err = |name: &str, row: usize, cell: &str| {
             Error::column(
@@ -153,9 +162,8 @@ impl Dataset {
             )
         };
         let numeric = |name: &str| -> Result<Vec<f64>> {
-            let c = sub.require(name)?;
-            sub.rows
-                .iter()
+            let c = sub.t.require(name)?;
+            sub.rows()
                 .enumerate()
                 .map(|(i, r)| match parse_value(&r[c]) {
                     Ok(v) => Ok(v.unwrap_or(f64::NAN)),
@@ -164,9 +172,9 @@ impl Dataset {
                 .collect()
         };
         let is_num = |name: &str| {
-            let c = sub.col(name).expect("column");
+            let c = sub.t.col(name).expect("column");
             let mut any = false;
-            for r in &sub.rows {
+            for r in sub.rows() {
                 match crate::table::parse_cell(&r[c]) {
                     Ok(Some(_)) => any = true,
                     Ok(None) => {}
@@ -177,7 +185,7 @@ impl Dataset {
         };
         let covariates: Vec<String> = match &roles.covariates {
             Some(c) => c.clone(),
-            None => sub
+            None => t
                 .columns
                 .iter()
                 .filter(|c| {
@@ -194,7 +202,7 @@ impl Dataset {
                 .cloned()
                 .collect(),
         };
-        let n = sub.rows.len();
+        let n = keep.len();
         let mut vars = Vars::new(n);
         for c in &conditions {
             if is_num(c) {
@@ -209,15 +217,14 @@ impl Dataset {
         for o in &observables {
             y.push(numeric(o)?);
             let sdc = format!("{o}_sd");
-            sd.push(if sub.col(&sdc).is_some() {
+            sd.push(if t.col(&sdc).is_some() {
                 Some(numeric(&sdc)?)
             } else {
                 None
             });
         }
         let cond_values: Vec<Vec<String>> = sub
-            .rows
-            .iter()
+            .rows()
             .map(|r| cc.iter().map(|&c| norm_key(&r[c])).collect())
             .collect();
         let mut ids: HashMap<Vec<String>, usize> = HashMap::new();
