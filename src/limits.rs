@@ -24,7 +24,8 @@ pub fn scoring_bytes(pixels: u64, decoded: u64) -> u64 {
 }
 
 /// The memory the process may use for images at once: `CUTFACE_MEMORY_BUDGET` (bytes) when
-/// set, else 60 % of the memory the system reports available (`MemAvailable`), else 4 GiB.
+/// set, else 60 % of the memory available — the system's `MemAvailable`, or what the cgroup
+/// (v2 `memory.max` less `memory.current`) leaves, whichever is less — else 4 GiB.
 pub fn default_budget_bytes() -> u64 {
     if let Some(v) = std::env::var("CUTFACE_MEMORY_BUDGET")
         .ok()
@@ -32,15 +33,26 @@ pub fn default_budget_bytes() -> u64 {
     {
         return v;
     }
-    std::fs::read_to_string("/proc/meminfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find_map(|l| l.strip_prefix("MemAvailable:"))
-                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
-        })
-        .map(|kb| kb * 1024 / 10 * 6)
-        .unwrap_or(4 << 30)
+    let system = std::fs::read_to_string("/proc/meminfo").ok().and_then(|s| {
+        s.lines()
+            .find_map(|l| l.strip_prefix("MemAvailable:"))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+            .map(|kb| kb * 1024)
+    });
+    let num = |p: &str| {
+        std::fs::read_to_string(p)
+            .ok()
+            .and_then(|s| s.trim().parse::<u64>().ok())
+    };
+    let cgroup = num("/sys/fs/cgroup/memory.max")
+        .map(|max| max.saturating_sub(num("/sys/fs/cgroup/memory.current").unwrap_or(0)));
+    match (system, cgroup) {
+        (Some(a), Some(b)) => a.min(b),
+        (Some(a), None) | (None, Some(a)) => a,
+        (None, None) => return 4 << 30,
+    }
+    .saturating_mul(6)
+        / 10
 }
 
 /// A shared memory budget: [`Budget::reserve`] blocks until the bytes are free, so the number

@@ -41,61 +41,12 @@ impl Table {
 
     /// Parses CSV bytes (see [`Table::read_csv`]); `path` is used only in messages.
     pub fn parse_csv(path: &Path, bytes: &[u8]) -> Result<Table> {
-        let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-        if bytes.iter().all(|b| b.is_ascii_whitespace()) {
-            return Err(Error::parse(path, None, "empty table (no header row)"));
-        }
-        let mut rdr = csv::ReaderBuilder::new()
-            .has_headers(true)
-            .flexible(true)
-            .from_reader(bytes);
-        let headers = rdr
-            .headers()
-            .map_err(|e| Error::parse(path, Some(1), format!("bad header: {e}")))?
-            .iter()
-            .map(|h| h.trim().to_string())
-            .collect::<Vec<_>>();
-        for (i, h) in headers.iter().enumerate() {
-            if h.is_empty() {
-                return Err(Error::parse(
-                    path,
-                    Some(1),
-                    format!("column {} has an empty name", i + 1),
-                ));
-            }
-            if headers[..i].contains(h) {
-                return Err(Error::parse(
-                    path,
-                    Some(1),
-                    format!("column `{h}` appears twice"),
-                ));
-            }
-        }
         let mut rows = Vec::new();
-        for rec in rdr.records() {
-            let rec = rec.map_err(|e| {
-                let line = e.position().map(|p| p.line() as usize);
-                Error::parse(path, line, format!("bad CSV: {e}"))
-            })?;
-            let line = rec.position().map(|p| p.line() as usize);
-            if rec.len() == 1 && rec.get(0).is_some_and(|c| c.trim().is_empty()) {
-                continue;
-            }
-            if rec.len() != headers.len() {
-                return Err(Error::parse(
-                    path,
-                    line,
-                    format!(
-                        "row has {} cells, the header has {}",
-                        rec.len(),
-                        headers.len()
-                    ),
-                ));
-            }
+        let columns = parse_csv_records(path, bytes, |rec| {
             rows.push(rec.iter().map(|c| c.trim().to_string()).collect());
-        }
+        })?;
         Ok(Table {
-            columns: headers,
+            columns,
             rows,
             path: Some(path.to_path_buf()),
         })
@@ -226,6 +177,69 @@ impl Table {
         s.push('\n');
         write_atomic(path, s.as_bytes())
     }
+}
+
+/// Parses CSV bytes with the rules of [`Table::read_csv`] (BOM skipped, header names trimmed and
+/// unique, blank lines ignored, ragged rows refused naming the line), handing each row to `row`
+/// as it is read; returns the header. `path` is used only in messages.
+pub fn parse_csv_records(
+    path: &Path,
+    bytes: &[u8],
+    mut row: impl FnMut(&csv::StringRecord),
+) -> Result<Vec<String>> {
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    if bytes.iter().all(|b| b.is_ascii_whitespace()) {
+        return Err(Error::parse(path, None, "empty table (no header row)"));
+    }
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .flexible(true)
+        .from_reader(bytes);
+    let headers = rdr
+        .headers()
+        .map_err(|e| Error::parse(path, Some(1), format!("bad header: {e}")))?
+        .iter()
+        .map(|h| h.trim().to_string())
+        .collect::<Vec<_>>();
+    for (i, h) in headers.iter().enumerate() {
+        if h.is_empty() {
+            return Err(Error::parse(
+                path,
+                Some(1),
+                format!("column {} has an empty name", i + 1),
+            ));
+        }
+        if headers[..i].contains(h) {
+            return Err(Error::parse(
+                path,
+                Some(1),
+                format!("column `{h}` appears twice"),
+            ));
+        }
+    }
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| {
+            let line = e.position().map(|p| p.line() as usize);
+            Error::parse(path, line, format!("bad CSV: {e}"))
+        })?;
+        let line = rec.position().map(|p| p.line() as usize);
+        if rec.len() == 1 && rec.get(0).is_some_and(|c| c.trim().is_empty()) {
+            continue;
+        }
+        if rec.len() != headers.len() {
+            return Err(Error::parse(
+                path,
+                line,
+                format!(
+                    "row has {} cells, the header has {}",
+                    rec.len(),
+                    headers.len()
+                ),
+            ));
+        }
+        row(&rec);
+    }
+    Ok(headers)
 }
 
 /// A cell that is not a finite number (see [`parse_cell`]).

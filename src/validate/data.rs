@@ -76,37 +76,150 @@ pub struct Dataset {
 }
 
 /// The kept rows of a table, by index.
-struct Kept<'a> {
-    t: &'a Table,
+struct Kept<'a, C: Cells> {
+    t: &'a C,
     keep: &'a [usize],
 }
 
-impl<'a> Kept<'a> {
-    fn rows(&self) -> impl Iterator<Item = &'a Vec<String>> + '_ {
-        self.keep.iter().map(|&i| &self.t.rows[i])
+impl<'a, C: Cells> Kept<'a, C> {
+    fn rows(&self) -> impl Iterator<Item = Row<'a>> + '_ {
+        self.keep.iter().map(|&i| self.t.row(i))
     }
+}
+
+/// Text cells by row and column: a [`Table`], or the compact store [`Dataset::read`] uses.
+trait Cells {
+    fn columns(&self) -> &[String];
+    fn path(&self) -> Option<&Path>;
+    fn n_rows(&self) -> usize;
+    fn row(&self, i: usize) -> Row<'_>;
+}
+
+/// One row's cells, indexable by column (`r[c]` is the cell's text).
+#[derive(Clone, Copy)]
+enum Row<'a> {
+    Strings(&'a [String]),
+    /// `ends[c]` is the end of cell `c` in `buf`; cell 0 starts at `start`.
+    Packed {
+        buf: &'a str,
+        start: usize,
+        ends: &'a [usize],
+    },
+}
+
+impl std::ops::Index<usize> for Row<'_> {
+    type Output = str;
+    fn index(&self, c: usize) -> &str {
+        match *self {
+            Row::Strings(r) => &r[c],
+            Row::Packed { buf, start, ends } => {
+                let s = if c == 0 { start } else { ends[c - 1] };
+                &buf[s..ends[c]]
+            }
+        }
+    }
+}
+
+impl Cells for Table {
+    fn columns(&self) -> &[String] {
+        &self.columns
+    }
+    fn path(&self) -> Option<&Path> {
+        self.path.as_deref()
+    }
+    fn n_rows(&self) -> usize {
+        self.rows.len()
+    }
+    fn row(&self, i: usize) -> Row<'_> {
+        Row::Strings(&self.rows[i])
+    }
+}
+
+/// A table's cells in one buffer (see [`Dataset::read`]).
+struct Compact {
+    path: PathBuf,
+    columns: Vec<String>,
+    buf: String,
+    ends: Vec<usize>,
+}
+
+impl Cells for Compact {
+    fn columns(&self) -> &[String] {
+        &self.columns
+    }
+    fn path(&self) -> Option<&Path> {
+        Some(&self.path)
+    }
+    fn n_rows(&self) -> usize {
+        self.ends.len() / self.columns.len().max(1)
+    }
+    fn row(&self, i: usize) -> Row<'_> {
+        let k = self.columns.len();
+        let start = if i == 0 { 0 } else { self.ends[i * k - 1] };
+        Row::Packed {
+            buf: &self.buf,
+            start,
+            ends: &self.ends[i * k..(i + 1) * k],
+        }
+    }
+}
+
+fn col<C: Cells>(t: &C, name: &str) -> Option<usize> {
+    t.columns().iter().position(|c| c == name)
+}
+
+fn require<C: Cells>(t: &C, name: &str) -> Result<usize> {
+    col(t, name).ok_or_else(|| {
+        Error::column(
+            t.path(),
+            name,
+            format!("missing (the table has: {})", t.columns().join(", ")),
+        )
+    })
 }
 
 impl Dataset {
     /// Reads a table file.
+    ///
+    /// The cells are held compactly (one text buffer and an offset per cell, ≈ 8 bytes per
+    /// cell beyond the text) rather than as a [`Table`] of strings (≈ 56 bytes per cell), so a
+    /// large measurement file costs little more than its size.
     pub fn read(path: &Path, roles: &Roles) -> Result<Dataset> {
-        Self::from_table(&Table::read_csv(path)?, roles)
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let mut c = Compact {
+            path: path.to_path_buf(),
+            columns: Vec::new(),
+            buf: String::new(),
+            ends: Vec::new(),
+        };
+        c.columns = crate::table::parse_csv_records(path, &bytes, |rec| {
+            for cell in rec.iter() {
+                c.buf.push_str(cell.trim());
+                c.ends.push(c.buf.len());
+            }
+        })?;
+        drop(bytes);
+        Self::build(&c, roles)
     }
 
     /// Splits `t` into roles.
     pub fn from_table(t: &Table, roles: &Roles) -> Result<Dataset> {
-        let path = t.path.clone();
+        Self::build(t, roles)
+    }
+
+    fn build<C: Cells>(t: &C, roles: &Roles) -> Result<Dataset> {
+        let path = t.path().map(Path::to_path_buf);
         let p = path.as_deref();
         let conditions: Vec<String> = match &roles.conditions {
             Some(c) => {
                 for x in c {
-                    t.require(x)?;
+                    require(t, x)?;
                 }
                 c.clone()
             }
             None => DEFAULT_CONDITIONS
                 .iter()
-                .filter(|c| t.col(c).is_some())
+                .filter(|c| col(t, c).is_some())
                 .map(|s| s.to_string())
                 .collect(),
         };
@@ -120,33 +233,33 @@ impl Dataset {
         let observables: Vec<String> = match &roles.observables {
             Some(o) => {
                 for x in o {
-                    t.require(x)?;
+                    require(t, x)?;
                 }
                 o.clone()
             }
             None => t
-                .columns
+                .columns()
                 .iter()
                 .filter(|c| is_observable_name(c))
                 .cloned()
                 .collect(),
         };
         // Which rows are kept.
-        let status = t.col("status");
+        let status = col(t, "status");
         let mut failed = 0;
         let mut excluded = Vec::new();
         let mut keep = Vec::new();
         let cc: Vec<usize> = conditions
             .iter()
-            .map(|c| t.col(c).expect("checked"))
+            .map(|c| col(t, c).expect("checked"))
             .collect();
-        for (i, r) in t.rows.iter().enumerate() {
+        for (i, r) in (0..t.n_rows()).map(|i| (i, t.row(i))) {
             if status.is_some_and(|s| r[s].trim().eq_ignore_ascii_case("failed")) {
                 failed += 1;
                 continue;
             }
             if let Some(&c) = cc.iter().find(|&&c| r[c].trim().is_empty()) {
-                excluded.push((i + 2, format!("empty condition `{}`", t.columns[c])));
+                excluded.push((i + 2, format!("empty condition `{}`", t.columns()[c])));
                 continue;
             }
             keep.push(i);
@@ -162,7 +275,7 @@ impl Dataset {
             )
         };
         let numeric = |name: &str| -> Result<Vec<f64>> {
-            let c = sub.t.require(name)?;
+            let c = require(sub.t, name)?;
             sub.rows()
                 .enumerate()
                 .map(|(i, r)| match parse_value(&r[c]) {
@@ -172,7 +285,7 @@ impl Dataset {
                 .collect()
         };
         let is_num = |name: &str| {
-            let c = sub.t.col(name).expect("column");
+            let c = col(sub.t, name).expect("column");
             let mut any = false;
             for r in sub.rows() {
                 match crate::table::parse_cell(&r[c]) {
@@ -186,7 +299,7 @@ impl Dataset {
         let covariates: Vec<String> = match &roles.covariates {
             Some(c) => c.clone(),
             None => t
-                .columns
+                .columns()
                 .iter()
                 .filter(|c| {
                     !conditions.contains(c)
@@ -217,7 +330,7 @@ impl Dataset {
         for o in &observables {
             y.push(numeric(o)?);
             let sdc = format!("{o}_sd");
-            sd.push(if t.col(&sdc).is_some() {
+            sd.push(if col(t, &sdc).is_some() {
                 Some(numeric(&sdc)?)
             } else {
                 None
@@ -248,7 +361,7 @@ impl Dataset {
             .collect();
         Ok(Dataset {
             path,
-            n_table_rows: t.rows.len(),
+            n_table_rows: t.n_rows(),
             failed_rows: failed,
             excluded,
             lines,
