@@ -342,8 +342,7 @@ fn deeply_nested_formula_is_an_error() {
     let text =
         std::fs::read_to_string(regressions().join("formula_20000_parentheses.txt")).unwrap();
     let e = Formula::parse(text.trim(), "effects.toml: effect.x.factor")
-        .err()
-        .expect("refused")
+        .expect_err("refused")
         .to_string();
     assert!(
         e.contains("40001 characters long, above the limit of 2000"),
@@ -368,8 +367,7 @@ fn deeply_nested_formula_is_an_error() {
 #[test]
 fn manifest_nan_is_an_error_naming_the_cell() {
     let e = Manifest::read(&regressions().join("manifest_um_per_px_nan.csv"))
-        .err()
-        .expect("refused")
+        .expect_err("refused")
         .to_string();
     assert!(
         e.contains("manifest_um_per_px_nan.csv")
@@ -391,7 +389,7 @@ fn compare_refuses_values_too_large_for_the_statistics() {
         ..Default::default()
     };
     let r = catch_unwind(AssertUnwindSafe(|| cutface::stats::compare(&t, &cfg)));
-    let e = r.expect("no panic").err().expect("refused").to_string();
+    let e = r.expect("no panic").expect_err("refused").to_string();
     assert!(
         e.contains("too large to compare") && e.contains("1e80"),
         "{e}"
