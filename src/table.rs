@@ -73,61 +73,12 @@ impl Table {
 
     /// Parses CSV bytes (see [`Table::read_csv`]); `path` is used only in messages.
     pub fn parse_csv(path: &Path, bytes: &[u8]) -> Result<Table> {
-        let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-        if bytes.iter().all(|b| b.is_ascii_whitespace()) {
-            return Err(Error::parse(path, None, "empty table (no header row)"));
-        }
-        let mut rdr = csv::ReaderBuilder::new()
-            .has_headers(true)
-            .flexible(true)
-            .from_reader(bytes);
-        let headers = rdr
-            .headers()
-            .map_err(|e| Error::parse(path, Some(1), format!("bad header: {e}")))?
-            .iter()
-            .map(|h| h.trim().to_string())
-            .collect::<Vec<_>>();
-        for (i, h) in headers.iter().enumerate() {
-            if h.is_empty() {
-                return Err(Error::parse(
-                    path,
-                    Some(1),
-                    format!("column {} has an empty name", i + 1),
-                ));
-            }
-            if headers[..i].contains(h) {
-                return Err(Error::parse(
-                    path,
-                    Some(1),
-                    format!("column `{h}` appears twice"),
-                ));
-            }
-        }
         let mut rows = Vec::new();
-        for rec in rdr.records() {
-            let rec = rec.map_err(|e| {
-                let line = e.position().map(|p| p.line() as usize);
-                Error::parse(path, line, format!("bad CSV: {e}"))
-            })?;
-            let line = rec.position().map(|p| p.line() as usize);
-            if rec.len() == 1 && rec.get(0).is_some_and(|c| c.trim().is_empty()) {
-                continue;
-            }
-            if rec.len() != headers.len() {
-                return Err(Error::parse(
-                    path,
-                    line,
-                    format!(
-                        "row has {} cells, the header has {}",
-                        rec.len(),
-                        headers.len()
-                    ),
-                ));
-            }
+        let columns = parse_csv_records(path, bytes, |rec| {
             rows.push(rec.iter().map(|c| c.trim().to_string()).collect());
-        }
+        })?;
         Ok(Table {
-            columns: headers,
+            columns,
             rows,
             path: Some(path.to_path_buf()),
         })
@@ -260,6 +211,69 @@ impl Table {
     }
 }
 
+/// Parses CSV bytes with the rules of [`Table::read_csv`] (BOM skipped, header names trimmed and
+/// unique, blank lines ignored, ragged rows refused naming the line), handing each row to `row`
+/// as it is read; returns the header. `path` is used only in messages.
+pub fn parse_csv_records(
+    path: &Path,
+    bytes: &[u8],
+    mut row: impl FnMut(&csv::StringRecord),
+) -> Result<Vec<String>> {
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    if bytes.iter().all(|b| b.is_ascii_whitespace()) {
+        return Err(Error::parse(path, None, "empty table (no header row)"));
+    }
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .flexible(true)
+        .from_reader(bytes);
+    let headers = rdr
+        .headers()
+        .map_err(|e| Error::parse(path, Some(1), format!("bad header: {e}")))?
+        .iter()
+        .map(|h| h.trim().to_string())
+        .collect::<Vec<_>>();
+    for (i, h) in headers.iter().enumerate() {
+        if h.is_empty() {
+            return Err(Error::parse(
+                path,
+                Some(1),
+                format!("column {} has an empty name", i + 1),
+            ));
+        }
+        if headers[..i].contains(h) {
+            return Err(Error::parse(
+                path,
+                Some(1),
+                format!("column `{h}` appears twice"),
+            ));
+        }
+    }
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| {
+            let line = e.position().map(|p| p.line() as usize);
+            Error::parse(path, line, format!("bad CSV: {e}"))
+        })?;
+        let line = rec.position().map(|p| p.line() as usize);
+        if rec.len() == 1 && rec.get(0).is_some_and(|c| c.trim().is_empty()) {
+            continue;
+        }
+        if rec.len() != headers.len() {
+            return Err(Error::parse(
+                path,
+                line,
+                format!(
+                    "row has {} cells, the header has {}",
+                    rec.len(),
+                    headers.len()
+                ),
+            ));
+        }
+        row(&rec);
+    }
+    Ok(headers)
+}
+
 /// A cell that is not a finite number (see [`parse_cell`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct NotANumber;
@@ -315,8 +329,12 @@ pub fn fmt_opt(v: Option<f64>) -> String {
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder, flushed and
 /// synced, then renamed over `path`. A reader never sees a half-written file, and a failure
-/// leaves any previous file in place. Parent folders are created.
+/// leaves any previous file in place. Parent folders are created. The path is first checked by
+/// the output guard ([`crate::safe_out::check`]: never an input, a link, a FIFO or a device;
+/// never an existing file unless allowed), and the file gets the usual mode (0666 less the
+/// umask).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    crate::safe_out::check(path)?;
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
@@ -328,16 +346,24 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .tempfile_in(&dir)
         .map_err(|e| Error::io(&dir, e))?;
     tmp.write_all(bytes).map_err(|e| Error::io(path, e))?;
-    // Temporary files are created private (0600); a result file gets the usual 0644.
+    persist_atomic(tmp, path)
+}
+
+/// Moves a finished temporary file (written in `path`'s folder) into place as [`write_atomic`]
+/// does: the output guard first, the usual file mode (temporary files are created 0600),
+/// synced, renamed.
+pub fn persist_atomic(tmp: tempfile::NamedTempFile, path: &Path) -> Result<()> {
+    crate::safe_out::check(path)?;
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;
         tmp.as_file()
-            .set_permissions(std::fs::Permissions::from_mode(0o644))
+            .set_permissions(std::fs::Permissions::from_mode(crate::safe_out::file_mode()))
             .map_err(|e| Error::io(path, e))?;
     }
     tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
+    crate::safe_out::record(path);
     Ok(())
 }
 

@@ -268,15 +268,75 @@ pub fn run(a: RenderArgs) -> anyhow::Result<ExitCode> {
     }
     let manifest = cfg.manifest.as_deref().map(Manifest::read).transpose()?;
     let before = cfg.append.as_deref().map(Table::read_csv).transpose()?;
-    for d in [&cfg.images, &cfg.overlays].into_iter().flatten() {
-        std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+    // Nothing the command reads may be replaced by what it writes.
+    super::util::protect(cfg.inputs.iter().map(PathBuf::as_path));
+    super::util::protect(files.iter().map(PathBuf::as_path));
+    super::util::protect(cfg.manifest.as_deref());
+    super::util::protect(cfg.append.as_deref());
+    if let Some(t) = cfg.bonds.as_deref() {
+        let b: Vec<PathBuf> = files.iter().map(|f| batch::bonds_path(t, f)).collect();
+        super::util::protect(b.iter().map(PathBuf::as_path));
     }
-    let bases = sample_bases(&files);
+    super::util::check_outputs(&[
+        ("--out", cfg.out.as_deref()),
+        ("--json", cfg.json.as_deref()),
+    ])?;
+    for (flag, d) in [("--images", &cfg.images), ("--overlays", &cfg.overlays)] {
+        if let Some(d) = d {
+            cutface::safe_out::check_dir(d, flag)?;
+            std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+        }
+    }
+    // Samples named by the path below the common folder (or the manifest's `sample`).
+    let bases: Vec<String> = sample_bases(&files)
+        .into_iter()
+        .zip(&files)
+        .map(|(b, f)| {
+            manifest
+                .as_ref()
+                .and_then(|m| m.lookup(f).and_then(|r| m.sample(r)))
+                .unwrap_or(b)
+        })
+        .collect();
+    // Image and overlay names unique per file: two bases that map to one file name (`a/b` and
+    // `a__b`) get a hash of their path.
+    let named: Vec<(String, String)> = bases
+        .iter()
+        .zip(&files)
+        .map(|(b, f)| (b.clone(), f.display().to_string()))
+        .collect();
+    let tags: Vec<String> = cutface::batch::unique_names(&named)
+        .into_iter()
+        .map(|n| n.trim_end_matches(".png").to_string())
+        .collect();
     let per_file: Vec<anyhow::Result<Vec<ScoreRow>>> = pool.install(|| {
         files
             .par_iter()
-            .zip(&bases)
-            .map(|(f, b)| render_file(f, b, manifest.as_ref(), &cfg))
+            .zip(bases.par_iter())
+            .zip(tags.par_iter())
+            .map(|((f, base), tag)| {
+                // A bug on one file becomes its failed row; the batch and its table survive.
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    render_file(f, base, tag, manifest.as_ref(), &cfg)
+                }))
+                .unwrap_or_else(|p| {
+                    let src = RowSource {
+                        base,
+                        path: f,
+                        carried: &[],
+                        um_per_px: cfg.batch.view.um_per_px,
+                        several_snapshots: false,
+                    };
+                    Ok(vec![failed_row(
+                        &src,
+                        format!(
+                            "{}: internal error (a bug, please report it): {}",
+                            f.display(),
+                            cutface::batch::panic_text(&p)
+                        ),
+                    )])
+                })
+            })
             .collect()
     });
     let mut rows = Vec::new();
@@ -333,7 +393,8 @@ pub fn run(a: RenderArgs) -> anyhow::Result<ExitCode> {
 /// output file cannot be written.
 fn render_file(
     path: &Path,
-    file_base: &str,
+    base: &str,
+    tag: &str,
     manifest: Option<&Manifest>,
     cfg: &Config,
 ) -> anyhow::Result<Vec<ScoreRow>> {
@@ -342,11 +403,8 @@ fn render_file(
         (Some(m), Some(r)) => m.carried(r),
         _ => Vec::new(),
     };
-    let base = mrow
-        .and_then(|r| manifest.unwrap().sample(r))
-        .unwrap_or_else(|| file_base.to_string());
     let mut src = RowSource {
-        base: &base,
+        base,
         path,
         carried: &carried,
         um_per_px: cfg.batch.view.um_per_px,
@@ -380,14 +438,17 @@ fn render_file(
     };
     src.several_snapshots = snaps.len() > 1;
     let mut out = Vec::new();
-    for f in batch::run_snapshots(path, &snaps, &params) {
+    // One snapshot at a time: its rendered images (the bulk of the memory) are written and
+    // dropped before the next snapshot is rendered (`--timestep all`).
+    let faces = snaps
+        .iter()
+        .flat_map(|s| batch::run_snapshots(path, std::slice::from_ref(s), &params));
+    for f in faces {
         let row = face_row(&src, &f);
-        let name = row.sample.clone();
+        // The file name: the file's unique tag, then what the face adds to the base name.
+        let file = format!("{tag}{}.png", &row.sample[base.len()..]);
         if let (Some(d), Some(img)) = (&cfg.images, &f.image) {
-            save_png(
-                &d.join(format!("{}.png", name.replace(['/', '\\'], "__"))),
-                img,
-            )?;
+            save_png(&d.join(&file), img)?;
         }
         if let (Some(d), Some(img)) = (&cfg.overlays, &f.image) {
             let ov = match &f.score {
@@ -405,7 +466,7 @@ fn render_file(
                     i
                 }
             };
-            save_png(&d.join(cutface::batch::overlay_name(&name)), &ov)?;
+            save_png(&d.join(&file), &ov)?;
         }
         out.push(row);
     }

@@ -123,12 +123,24 @@ pub struct ScoreArgs {
     /// Largest image accepted, pixels.
     #[arg(long, default_value_t = 200_000_000)]
     max_pixels: u64,
+    /// Largest decoded image accepted, bytes (checked from the header before decoding).
+    #[arg(long, default_value_t = cutface::limits::DEFAULT_MAX_DECODE_BYTES)]
+    max_decode_bytes: u64,
+    /// Memory the workers may hold for images at once, MB; fewer images are scored at a time
+    /// when they are large (default: CUTFACE_MEMORY_BUDGET bytes, else 60 % of the memory
+    /// available).
+    #[arg(long)]
+    memory_budget_mb: Option<u64>,
     /// Exit with status 0 even when some images failed.
     #[arg(long)]
     allow_failures: bool,
     /// No progress bar and no summary on stderr.
     #[arg(long)]
     quiet: bool,
+    /// Follow symbolic links that lead out of a folder given (links inside it are followed;
+    /// link loops are always detected).
+    #[arg(long)]
+    follow_links: bool,
     #[command(flatten)]
     section: SectionArgs,
 }
@@ -184,21 +196,40 @@ pub fn run(a: ScoreArgs) -> anyhow::Result<ExitCode> {
             .collect::<cutface::Result<Vec<_>>>()?;
         Some(Manifest::merge(parts)?)
     };
+    let walk = batch::WalkOptions {
+        follow_links: a.follow_links,
+    };
     let inputs = if a.inputs.is_empty() {
-        batch::collect_inputs(&manifest.as_ref().unwrap().paths())
+        batch::collect_inputs_with(&manifest.as_ref().unwrap().paths(), &walk)
     } else {
-        batch::collect_inputs(&a.inputs)
+        batch::collect_inputs_with(&a.inputs, &walk)
     };
     if inputs.is_empty() {
         anyhow::bail!("no images found (png, jpg/jpeg, tif/tiff, bmp) in the given inputs");
     }
+    // Nothing the command reads may be replaced by what it writes.
+    super::util::protect(a.inputs.iter().map(PathBuf::as_path));
+    super::util::protect(a.manifest.iter().map(PathBuf::as_path));
+    super::util::protect(inputs.iter().map(|i| i.path.as_path()));
+    super::util::check_outputs(&[("--out", a.out.as_deref()), ("--json", a.json.as_deref())])?;
     if let Some(dir) = &a.overlays {
+        cutface::safe_out::check_dir(dir, "--overlays")?;
+        // Every overlay checked before the first image is scored: a refusal costs nothing.
+        for n in batch::overlay_files(&inputs, manifest.as_ref()) {
+            cutface::safe_out::check(&dir.join(n))?;
+        }
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
     let opts = BatchOptions {
         um_per_px: a.um_per_px,
         max_pixels: a.max_pixels,
         overlays: a.overlays.clone(),
+        max_decode_bytes: a.max_decode_bytes,
+        budget: Some(std::sync::Arc::new(cutface::limits::Budget::new(
+            a.memory_budget_mb
+                .map(|m| m.saturating_mul(1 << 20))
+                .unwrap_or_else(cutface::limits::default_budget_bytes),
+        ))),
     };
 
     let pb = progress(inputs.len(), a.quiet, "images");

@@ -67,7 +67,18 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
     if a.jobs == Some(0) {
         bail!("--jobs must be at least 1");
     }
-    if !axes.is_empty() || a.config.len() > 1 {
+    super::util::protect(a.config.iter().map(PathBuf::as_path));
+    let is_sweep = !axes.is_empty() || a.config.len() > 1;
+    if is_sweep && !a.no_resume && a.out.join("runs").is_dir() {
+        // A sweep folder is the sweep's own: run again, it skips the finished runs and
+        // rewrites its merged tables (README: resuming a sweep).
+        cutface::safe_out::check_dir(&a.out, "--out")?;
+        cutface::safe_out::own_dir(&a.out);
+    } else {
+        // Checked before the run, not after it: a finished run is never replaced by accident.
+        cutface::safe_out::check_run_dir(&a.out)?;
+    }
+    if is_sweep {
         if a.speed_check {
             bail!("--speed-check runs one shear scenario; it does not combine with --sweep or several --config");
         }

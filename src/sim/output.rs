@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use super::system::System;
 use crate::error::{Error, Result};
-use crate::table::{fmt_f64, write_atomic, Table};
+use crate::table::{fmt_f64, persist_atomic, write_atomic, Table};
 
 /// File names inside the output folder.
 pub mod names {
@@ -157,14 +157,8 @@ impl SnapshotWriter {
 
     /// Moves the dump files into place and writes the `.pvd` series.
     pub fn finish(self) -> Result<()> {
-        let pd = self.dir.join(names::PARTICLES_DUMP);
-        self.particles
-            .persist(&pd)
-            .map_err(|e| Error::io(&pd, e.error))?;
-        let bd = self.dir.join(names::BONDS_DUMP);
-        self.bonds
-            .persist(&bd)
-            .map_err(|e| Error::io(&bd, e.error))?;
+        persist_atomic(self.particles, &self.dir.join(names::PARTICLES_DUMP))?;
+        persist_atomic(self.bonds, &self.dir.join(names::BONDS_DUMP))?;
         if self.vtp {
             let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n");
             for (t, step) in &self.series {
