@@ -8,7 +8,7 @@
 use crate::error::{Error, Result};
 use crate::table::Table;
 use std::collections::HashMap;
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 
 /// Columns consumed by scoring (not carried through).
 pub const CONSUMED: [&str; 7] = [
@@ -33,28 +33,7 @@ pub struct Manifest {
     origin: Vec<(PathBuf, usize)>,
 }
 
-/// An absolute, lexically normalised form of `p` (canonical when the file exists), for matching.
-pub fn normalise(p: &Path) -> PathBuf {
-    if let Ok(c) = std::fs::canonicalize(p) {
-        return c;
-    }
-    let abs = if p.is_absolute() {
-        p.to_path_buf()
-    } else {
-        std::env::current_dir().unwrap_or_default().join(p)
-    };
-    let mut out = PathBuf::new();
-    for c in abs.components() {
-        match c {
-            Component::CurDir => {}
-            Component::ParentDir => {
-                out.pop();
-            }
-            other => out.push(other.as_os_str()),
-        }
-    }
-    out
-}
+pub use crate::safe_out::normalise;
 
 /// Refuses a cell anywhere in `t` that reads as a non-finite number (`NaN`, `inf`,
 /// `-Infinity`): a manifest value that is no number must not silently become "no value".

@@ -89,7 +89,7 @@ pub fn no_clobber() -> bool {
 /// its own marker file, e.g. validate's `report.json`): files below it may be replaced, unless
 /// they are inputs, links or devices.
 pub fn own_dir(dir: &Path) {
-    let n = crate::manifest::normalise(dir);
+    let n = normalise(dir);
     with(|p| p.owned.push(n));
 }
 
@@ -145,7 +145,7 @@ pub fn check(path: &Path) -> Result<()> {
     let owned = with(|p| !p.owned.is_empty())
         && with(|p| p.owned.clone())
             .iter()
-            .any(|d| crate::manifest::normalise(path).starts_with(d));
+            .any(|d| normalise(path).starts_with(d));
     with(|p| {
         if p.inputs.contains(&id) {
             return refuse("is an input of this command; refusing to overwrite it".into());
@@ -169,7 +169,7 @@ pub fn check_dir(dir: &Path, flag: &str) -> Result<()> {
             ));
         }
     }
-    let abs = crate::manifest::normalise(dir);
+    let abs = normalise(dir);
     with(|p| match p.input_dirs.iter().find(|d| abs.starts_with(d)) {
         Some(d) => Err(Error::output(
             dir,
@@ -228,6 +228,29 @@ pub fn file_mode() -> u32 {
         });
         0o666 & !mask
     })
+}
+
+/// An absolute, lexically normalised form of `p` (canonical when the file exists), for matching.
+pub fn normalise(p: &std::path::Path) -> std::path::PathBuf {
+    if let Ok(c) = std::fs::canonicalize(p) {
+        return c;
+    }
+    let abs = if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        std::env::current_dir().unwrap_or_default().join(p)
+    };
+    let mut out = std::path::PathBuf::new();
+    for c in abs.components() {
+        match c {
+            std::path::Component::CurDir => {}
+            std::path::Component::ParentDir => {
+                out.pop();
+            }
+            other => out.push(other.as_os_str()),
+        }
+    }
+    out
 }
 
 #[cfg(test)]

@@ -2,6 +2,7 @@
 
 mod cut;
 mod fuzz;
+mod layout;
 mod reliability;
 mod render;
 mod score_cli;

@@ -647,7 +647,7 @@ fn bad_input_is_refused_before_the_run_with_a_clear_message() {
         &[],
     );
     assert!(e.contains("stalk.el1.sphere_diameter_m"), "{e}");
-    let geo = "[geometry]\nfile = \"p.txt\"\nformat = \"table\"\nbonds_file = \"b.txt\"\n";
+    let geo = "[simulation]\nend_time_s = 1.0e-4\n[geometry]\nfile = \"p.txt\"\nformat = \"table\"\nbonds_file = \"b.txt\"\n";
     let e = bad(
         geo,
         &[

@@ -88,6 +88,7 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
     let sf = ScenarioFile::load(&config)?;
     let threads = a.threads.unwrap_or(sf.scenario.simulation.threads);
     let est = experiment::preflight(&sf.scenario, &sf.base_dir(), threads, a.yes)
+        .map_err(yes_flag)
         .with_context(|| format!("{}", config.display()))?;
     eprintln!("{}: {est}", config.display());
     if sf.scenario.tool.is_some() {
@@ -317,6 +318,7 @@ fn sweep(a: &SimulateArgs, axes: &[SweepAxis], section: Params) -> anyhow::Resul
             .map(std::path::Path::to_path_buf)
             .unwrap_or_default();
         let est = experiment::preflight(&c.scenario, &base, threads * jobs.min(cases.len()), a.yes)
+            .map_err(yes_flag)
             .with_context(|| format!("sweep run {}", c.name))?;
         total_s += est.wall_s;
     }
@@ -394,4 +396,14 @@ fn short(s: &str) -> String {
     s.parse::<f64>()
         .map(|v| format!("{v:.3}"))
         .unwrap_or_else(|_| s.to_string())
+}
+
+/// The preflight's "confirm to run it anyway" names the flag that confirms.
+fn yes_flag(e: cutface::Error) -> anyhow::Error {
+    match e {
+        cutface::Error::Param { key, msg } if key == "simulation" => {
+            anyhow::anyhow!("{msg} (pass --yes)")
+        }
+        e => e.into(),
+    }
 }

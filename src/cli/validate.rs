@@ -3,7 +3,7 @@
 use anyhow::{bail, Context};
 use clap::Args;
 use cutface::model::{load_effects_file, ModelSpec};
-use cutface::plot::save_plots;
+use cutface::validate::save_plots;
 use cutface::validate::{history, validate, Dataset, NoiseSpec, Options, Roles};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -219,7 +219,7 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<ExitCode> {
         }
         if !entries.is_empty() && !a.no_plots {
             let p = a.out.join(format!("history.{}", a.plot_format));
-            cutface::plot::save_history_plot(&entries, &p)?;
+            cutface::validate::save_history_plot(&entries, &p)?;
             if !a.json {
                 println!("wrote {}", p.display());
             }

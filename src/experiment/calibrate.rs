@@ -335,13 +335,22 @@ mod tests {
 
     #[test]
     fn rewrite_keeps_comments_and_sets_strengths() {
-        let text = "# stalk\n[bonds]\n# EL\n[bonds.el_el]\nnormal_strength_pa = 1.0e6 # old\n";
+        let text = "# stalk\n[shear]\n[bonds]\n# EL\n[bonds.el_el]\nnormal_strength_pa = 1.0e6 # old\n[[bonds.pairs]]\nmaterials = [\"el1\", \"el1\"]\n";
         let mut sc = Scenario::default();
         sc.bonds.el_el.normal_strength_pa = 2.5e6;
+        // A class of its own for EL1–EL1 bonds is rewritten too.
+        sc.bonds.pairs.push(crate::experiment::BondPairConfig {
+            materials: ["el1".into(), "el1".into()],
+            params: crate::sim::BondParams {
+                shear_strength_pa: 7.5e5,
+                ..Default::default()
+            },
+        });
         let out = rewrite_strengths(text, &sc, Path::new("x.toml")).unwrap();
         assert!(out.contains("# stalk") && out.contains("# EL"), "{out}");
         let back = Scenario::parse(Path::new("x.toml"), &out).unwrap();
         assert_eq!(back.bonds.el_el.normal_strength_pa, 2.5e6);
+        assert_eq!(back.bonds.pairs[0].params.shear_strength_pa, 7.5e5);
         assert_eq!(
             back.bonds.ip_ip.shear_strength_pa,
             sc.bonds.ip_ip.shear_strength_pa

@@ -7,10 +7,8 @@
 //! shares one set of helpers and one error type.
 
 mod compare;
-mod validate;
 
 pub use compare::{path_for_metric, BoxPlot, RatesPlot, FIGURE_SIZE};
-pub use validate::{save_history_plot, save_plots, HistoryPlot};
 
 use crate::error::{Error, Result};
 use plotters::coord::Shift;

@@ -18,5 +18,5 @@ pub use fragment::{retained, Axis, End, Fragment, FragmentParams, Loose, Pieces}
 pub use io::{
     read_bonds, read_particles, Bond, Format, ParticleId, Particles, ReadOptions, TimestepSel,
 };
-pub use rows::{face_row, failed_row, sample_name, RowSource, FACE_COLUMNS};
+pub use rows::{cut_id, face_row, failed_row, sample_name, RowSource, FACE_COLUMNS};
 pub use view::{View, ViewParams};

@@ -1,6 +1,8 @@
 //! One way from a rendered face to a scores row, used by `cutface render` and by the cut alike:
-//! the sample-naming rule, the renderer's columns (`timestep, time_s, azimuth_deg, piece,
-//! particles, loose_particles`) and the outcome (the figures, or `<path>: <sample>: <reason>`).
+//! the sample-naming rule, the renderer's columns (`cut_id, timestep, time_s, azimuth_deg,
+//! piece, particles, loose_particles`) and the outcome (the figures, or
+//! `<path>: <sample>: <reason>`). `cut_id` is the cut's identity — one experimental unit
+//! whatever the number of azimuths and pieces rendered from it (`compare` aggregates by it).
 
 use std::path::Path;
 
@@ -9,7 +11,8 @@ use crate::scores::{CalibrationSource, ScoreRow, Source, Summary};
 use crate::table::fmt_f64;
 
 /// The renderer's columns of a scores row, in order.
-pub const FACE_COLUMNS: [&str; 6] = [
+pub const FACE_COLUMNS: [&str; 7] = [
+    "cut_id",
     "timestep",
     "time_s",
     "azimuth_deg",
@@ -42,13 +45,20 @@ pub fn azimuth_name(a: f64) -> String {
     }
 }
 
-/// The sample name of a face — the one rule: `<base>[_t<timestep>]_<piece>_az<azimuth>`, the
-/// time step only when several snapshots of the source are rendered.
-pub fn sample_name(src: &RowSource<'_>, f: &FaceResult) -> String {
+/// The identity of the cut a face shows: `<base>[_t<timestep>]` (the time step only when several
+/// snapshots of the source are rendered: each snapshot is a state of its own).
+pub fn cut_id(src: &RowSource<'_>, f: &FaceResult) -> String {
     let mut s = src.base.to_string();
     if let (true, Some(t)) = (src.several_snapshots, f.timestep) {
         s.push_str(&format!("_t{t}"));
     }
+    s
+}
+
+/// The sample name of a face — the one rule: `<cut_id>_<piece>_az<azimuth>` with
+/// [`cut_id`] = `<base>[_t<timestep>]`.
+pub fn sample_name(src: &RowSource<'_>, f: &FaceResult) -> String {
+    let mut s = cut_id(src, f);
     s.push('_');
     s.push_str(f.piece.name());
     s.push_str(&format!("_az{}", azimuth_name(f.azimuth_deg)));
@@ -58,20 +68,20 @@ pub fn sample_name(src: &RowSource<'_>, f: &FaceResult) -> String {
 /// The scores row of a rendered face (named by [`sample_name`]).
 pub fn face_row(src: &RowSource<'_>, f: &FaceResult) -> ScoreRow {
     let name = sample_name(src, f);
-    let extra = vec![
-        (
-            FACE_COLUMNS[0].to_string(),
-            f.timestep.map(|t| t.to_string()).unwrap_or_default(),
-        ),
-        (
-            FACE_COLUMNS[1].to_string(),
-            f.time_s.map(fmt_f64).unwrap_or_default(),
-        ),
-        (FACE_COLUMNS[2].to_string(), fmt_f64(f.azimuth_deg)),
-        (FACE_COLUMNS[3].to_string(), f.piece.name().to_string()),
-        (FACE_COLUMNS[4].to_string(), f.particles.to_string()),
-        (FACE_COLUMNS[5].to_string(), f.loose_particles.to_string()),
+    let cells = [
+        cut_id(src, f),
+        f.timestep.map(|t| t.to_string()).unwrap_or_default(),
+        f.time_s.map(fmt_f64).unwrap_or_default(),
+        fmt_f64(f.azimuth_deg),
+        f.piece.name().to_string(),
+        f.particles.to_string(),
+        f.loose_particles.to_string(),
     ];
+    let extra = FACE_COLUMNS
+        .iter()
+        .map(|c| c.to_string())
+        .zip(cells)
+        .collect();
     let outcome = f
         .score
         .as_ref()
@@ -85,7 +95,10 @@ pub fn face_row(src: &RowSource<'_>, f: &FaceResult) -> ScoreRow {
 pub fn failed_row(src: &RowSource<'_>, reason: String) -> ScoreRow {
     let extra = FACE_COLUMNS
         .iter()
-        .map(|c| (c.to_string(), String::new()))
+        .map(|&c| {
+            let v = if c == "cut_id" { src.base } else { "" };
+            (c.to_string(), v.to_string())
+        })
         .collect();
     row(src, src.base.to_string(), extra, Err(reason))
 }
@@ -153,6 +166,7 @@ mod tests {
             "run_a_t40_min_az090"
         );
         let r = face_row(&src, &face(Some(40), End::Min, 90.0));
+        assert_eq!(r.extra[0], ("cut_id".to_string(), "run_a".to_string()));
         assert_eq!(
             r.outcome.unwrap_err(),
             "runs/a/particles.dump: run_a_min_az090: no stalk"

@@ -4,11 +4,11 @@
 
 use super::data::{Dataset, Roles};
 use super::history;
+use super::plots::save_plots;
 use super::report::{num, pval};
 use super::workbench::{validate, Options};
 use crate::error::Result;
 use crate::model::{parse_effects_toml, ModelSpec};
-use crate::plot::save_plots;
 use crate::table::{write_atomic, Table};
 use std::fmt::Write;
 use std::path::Path;
@@ -123,7 +123,7 @@ pub fn walkthrough(out_dir: &Path) -> Result<String> {
     }
     let entries = history::read(&hist)?;
     let plot = out_dir.join("history.png");
-    crate::plot::save_history_plot(&entries, &plot)?;
+    crate::validate::save_history_plot(&entries, &plot)?;
     let _ = writeln!(s, "-- the history: $ cutface validate --history --out .");
     s.push_str(&history::text(&entries));
     let _ = writeln!(

@@ -491,6 +491,9 @@ fn same_file_names_in_different_folders_and_append_again() {
         .map(|r| t.get(r, "sample").unwrap())
         .collect();
     assert_eq!(samples, ["a/particles_min_az000", "b/particles_min_az000"]);
+    // Each row carries its cut's identity (one unit whatever the azimuths).
+    assert_eq!(t.get(0, "cut_id"), Some("a/particles"));
+    assert_eq!(t.get(1, "cut_id"), Some("b/particles"));
     // Again, appending to the table it wrote: still two rows, and it says so.
     let o = util::run_in(
         d.path(),

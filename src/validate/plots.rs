@@ -1,10 +1,10 @@
 //! The workbench's figures: measured vs predicted (condition means ± SE), standardised
 //! residuals vs the top-ranked variables, and the error history.
 
-use super::{chart_err, save, Chart, FONT};
+use super::history::HistoryEntry;
+use super::{CondObs, ResidualPanel, Run};
 use crate::error::Result;
-use crate::validate::history::HistoryEntry;
-use crate::validate::{CondObs, ResidualPanel, Run};
+use crate::plot::{chart_err, save, Chart, FONT};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
