@@ -33,6 +33,10 @@ pub struct BatchOptions {
     pub max_pixels: u64,
     /// Folder for overlays.
     pub overlays: Option<PathBuf>,
+    /// Folder for profile CSVs (one per section, [`crate::scores::profile_table`]).
+    pub profiles: Option<PathBuf>,
+    /// Keep each section's profile in its row (for `--json-profiles`).
+    pub keep_profiles: bool,
 }
 
 impl Default for BatchOptions {
@@ -41,6 +45,8 @@ impl Default for BatchOptions {
             um_per_px: None,
             max_pixels: load::DEFAULT_MAX_PIXELS,
             overlays: None,
+            profiles: None,
+            keep_profiles: false,
         }
     }
 }
@@ -111,6 +117,11 @@ pub fn overlay_name(sample: &str) -> String {
     format!("{}.png", sample.replace(['/', '\\'], "__"))
 }
 
+/// Profile file name for a sample (path separators become `__`).
+pub fn profile_name(sample: &str) -> String {
+    format!("{}.csv", sample.replace(['/', '\\'], "__"))
+}
+
 /// Scores one input (never panics on bad input: every failure is a failed row).
 pub fn score_one(
     input: &Input,
@@ -165,7 +176,7 @@ pub fn score_one(
         });
         if let Some(dir) = &opts.overlays {
             let img = match &scored {
-                Ok(s) => section::overlay::draw(&loaded.image, s),
+                Ok(s) => section::overlay::draw_named(&loaded.image, s, &row.sample),
                 Err(e) => {
                     let mut img = loaded.image.to_rgb8();
                     section::overlay::caption(
@@ -184,7 +195,16 @@ pub fn score_one(
                 .map_err(|e| Error::image(dir, e.to_string()))?;
             crate::table::write_atomic(&dir.join(overlay_name(&row.sample)), &buf.into_inner())?;
         }
-        Ok(Summary::from(&scored?))
+        let scored = scored?;
+        if let Some(dir) = &opts.profiles {
+            let t = crate::scores::profile_table(&scored.profile, scored.height);
+            t.write_csv(&dir.join(profile_name(&row.sample)))?;
+        }
+        let mut sum = Summary::from(&scored);
+        if opts.keep_profiles {
+            sum.profile = Some(scored.profile.clone());
+        }
+        Ok(sum)
     })();
     row.outcome = result.map_err(|e| e.to_string());
     row

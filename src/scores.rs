@@ -3,12 +3,74 @@
 //!
 //! Column order: `sample, source, path`, the carried manifest columns, any extra columns of the
 //! producer (e.g. the renderer's `timestep, azimuth_deg, particles, loose_particles, piece`), then
-//! the figures ([`FIGURE_COLUMNS`]), then `status, error`. µm columns are empty without a
-//! calibration; failed rows have only `status = failed` and a one-line `error`.
+//! the figures ([`FIGURE_COLUMNS`]), then `qc, status, error`. µm columns are empty without a
+//! calibration; failed rows have only `status = failed` and a one-line `error` (a row failed by
+//! a quality check also keeps its `qc` and `qc_contrast`).
 
 use crate::roughness::Roughness;
-use crate::section::{Channel, CropBox, Defects, Polarity, SectionScore};
+use crate::section::{Channel, CropBox, Defects, Polarity, Qc, SectionScore};
+use crate::profile::Profile;
 use crate::table::{fmt_f64, fmt_opt, Table};
+
+/// Columns of a profile export ([`profile_table`]).
+pub const PROFILE_COLUMNS: [&str; 9] = [
+    "column",
+    "x_px",
+    "x_um",
+    "height_px",
+    "height_um",
+    "valid",
+    "mean_px",
+    "mean_um",
+    "row_px",
+];
+
+/// One section's extracted profile as a table (one row per crop column): `column` (image
+/// column), `x_px`/`x_um` (distance from the first column), `height_px`/`height_um` (the face
+/// height measured upward from the image's bottom edge; empty for an invalid column), `valid`,
+/// `mean_px`/`mean_um` (the mean line *a* of the valid heights, the study's Eq. 8 reference),
+/// `row_px` (the edge's image row, `image_height − height`). µm columns are empty without a
+/// calibration.
+pub fn profile_table(p: &Profile, image_height: u32) -> Table {
+    let mut t = Table::new(PROFILE_COLUMNS);
+    let pts: Vec<f64> = p.valid_points().map(|(_, h)| h).collect();
+    let mean = (!pts.is_empty()).then(|| pts.iter().sum::<f64>() / pts.len() as f64);
+    let um = |v: f64| p.um_per_px.map(|u| fmt_f64(v * u)).unwrap_or_default();
+    for (i, (h, ok)) in p.heights_px.iter().zip(&p.valid).enumerate() {
+        t.rows.push(vec![
+            (p.x0 + i).to_string(),
+            i.to_string(),
+            um(i as f64),
+            if *ok { fmt_f64(*h) } else { String::new() },
+            if *ok { um(*h) } else { String::new() },
+            ok.to_string(),
+            fmt_opt(mean),
+            mean.map(um).unwrap_or_default(),
+            if *ok {
+                fmt_f64(image_height as f64 - h)
+            } else {
+                String::new()
+            },
+        ]);
+    }
+    t
+}
+
+/// The profile as a JSON object of arrays (`column`, `height_px`, `valid`, plus `mean_px` and
+/// `um_per_px`), for `--json-profiles`.
+pub fn profile_json(p: &Profile) -> serde_json::Value {
+    let pts: Vec<f64> = p.valid_points().map(|(_, h)| h).collect();
+    let mean = (!pts.is_empty()).then(|| pts.iter().sum::<f64>() / pts.len() as f64);
+    serde_json::json!({
+        "column": (0..p.len()).map(|i| p.x0 + i).collect::<Vec<_>>(),
+        "height_px": p.heights_px.iter().zip(&p.valid)
+            .map(|(h, v)| if *v { serde_json::json!(h) } else { serde_json::Value::Null })
+            .collect::<Vec<_>>(),
+        "valid": p.valid,
+        "mean_px": mean,
+        "um_per_px": p.um_per_px,
+    })
+}
 
 /// Where a row comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -76,6 +138,10 @@ pub struct Summary {
     pub level: u8,
     /// Polarity used.
     pub polarity: Polarity,
+    /// Quality checks.
+    pub qc: Qc,
+    /// The extracted profile, kept only when asked for (`--json-profiles`).
+    pub profile: Option<Profile>,
 }
 
 impl From<&SectionScore> for Summary {
@@ -90,6 +156,8 @@ impl From<&SectionScore> for Summary {
             channel: s.channel,
             level: s.level,
             polarity: s.polarity,
+            qc: s.qc.clone(),
+            profile: None,
         }
     }
 }
@@ -114,7 +182,7 @@ pub struct ScoreRow {
 }
 
 /// The figure columns, in order (between the carried/extra columns and `status, error`).
-pub const FIGURE_COLUMNS: [&str; 41] = [
+pub const FIGURE_COLUMNS: [&str; 42] = [
     "ra_c_px",
     "ra_c_um",
     "ra_um",
@@ -156,12 +224,13 @@ pub const FIGURE_COLUMNS: [&str; 41] = [
     "polarity",
     "width_px",
     "height_px",
+    "qc_contrast",
 ];
 
 /// Columns a manifest cannot carry through under their own name (they are inputs of scoring or
 /// outputs of it); a carried column with one of these names, or a figure column's name, is
 /// renamed `manifest_<name>`.
-pub const RESERVED: [&str; 5] = ["sample", "source", "path", "status", "error"];
+pub const RESERVED: [&str; 6] = ["sample", "source", "path", "qc", "status", "error"];
 
 fn is_reserved(name: &str) -> bool {
     RESERVED.contains(&name) || FIGURE_COLUMNS.contains(&name)
@@ -226,7 +295,23 @@ fn figures(s: &Summary, cal: Option<f64>) -> Vec<String> {
         s.polarity.name().to_string(),
         s.width.to_string(),
         s.height.to_string(),
+        fmt_opt(s.qc.contrast_de),
     ]
+}
+
+impl ScoreRow {
+    /// Why the row is failed: the scoring error, or the quality check the section failed
+    /// badly; `None` for an ok row.
+    pub fn failure(&self) -> Option<String> {
+        match &self.outcome {
+            Err(e) => Some(e.clone()),
+            Ok(s) => s
+                .qc
+                .failure
+                .as_ref()
+                .map(|f| format!("{}: qc failed: {f}", self.path)),
+        }
+    }
 }
 
 /// Builds the scores table from rows (in the given order).
@@ -251,6 +336,7 @@ pub fn scores_table(rows: &[ScoreRow]) -> Table {
     cols.extend(extra.iter().cloned());
     let fig0 = cols.len();
     cols.extend(FIGURE_COLUMNS.iter().map(|s| s.to_string()));
+    cols.push("qc".into());
     cols.push("status".into());
     cols.push("error".into());
     let mut t = Table::new(cols);
@@ -278,7 +364,15 @@ pub fn scores_table(rows: &[ScoreRow]) -> Table {
             row[i] = v.clone();
         }
         let n = t.columns.len();
+        let idx_con = fig0 + FIGURE_COLUMNS.len() - 1;
         match &r.outcome {
+            Ok(s) if s.qc.failure.is_some() => {
+                row[idx_con] = fmt_opt(s.qc.contrast_de);
+                row[n - 3] = s.qc.label();
+                row[n - 2] = "failed".into();
+                row[n - 1] = format!("qc failed: {}", s.qc.failure.as_deref().unwrap_or(""))
+                    .replace(['\n', '\r'], " ");
+            }
             Ok(s) => {
                 for (j, v) in figures(s, r.calibration.map(|c| c.0))
                     .into_iter()
@@ -286,6 +380,7 @@ pub fn scores_table(rows: &[ScoreRow]) -> Table {
                 {
                     row[fig0 + j] = v;
                 }
+                row[n - 3] = s.qc.label();
                 row[n - 2] = "ok".into();
             }
             Err(e) => {

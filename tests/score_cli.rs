@@ -487,3 +487,87 @@ fn shipped_fixture_sections_score_within_tolerance() {
         }
     }
 }
+
+/// The broadened generator through the CLI, and what a user gets back: a `qc` and a
+/// `qc_contrast` on every row, the small images flagged, `--profiles` CSVs from which the
+/// study's Ra_c (Eq. 7–8, recomputed here from the exported heights) gives the table's
+/// `ra_c_px`, the same profile in the JSON with `--json-profiles`, and `compare` counting and
+/// (with `--exclude-qc`) leaving out the flagged rows.
+#[test]
+fn broad_family_profiles_qc_columns_and_compare_exclude_qc() {
+    let d = tempfile::tempdir().unwrap();
+    let o = run_in(
+        d.path(),
+        &[
+            "synth", "--out", "set", "--n", "20", "--seed", "31", "--family", "broad",
+            "--width", "800", "--height", "600", "--um-per-px", "10", "--format", "jpg",
+        ],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let m = read(&d.path().join("set/manifest.csv"));
+    assert_eq!(m.rows.len(), 20);
+    assert!(m.col("condition").is_some() && m.col("plate_de").is_some());
+    let o = run_in(
+        d.path(),
+        &[
+            "score", "--manifest", "set/manifest.csv", "--out", "scores.csv", "--json",
+            "scores.json", "--json-profiles", "--profiles", "prof", "--overlays", "ov",
+            "--allow-failures", "--quiet",
+        ],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let t = read(&d.path().join("scores.csv"));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("scores.json")).unwrap())
+            .unwrap();
+    let mut profiles = 0;
+    for i in 0..t.rows.len() {
+        let status = t.get(i, "status").unwrap();
+        let qc = t.get(i, "qc").unwrap();
+        if t.get(i, "condition").unwrap() == "small" {
+            assert!(qc.contains("small image"), "row {i}: {qc}");
+        }
+        if status == "failed" {
+            continue;
+        }
+        assert!(qc == "ok" || qc.starts_with("warn: "), "{qc}");
+        assert!(num(&t, i, "qc_contrast") > 0.0);
+        // Ra_c from the exported profile.
+        let sample = t.get(i, "sample").unwrap();
+        let p = read(&d.path().join("prof").join(format!("{sample}.csv")));
+        let h: Vec<f64> = (0..p.rows.len())
+            .filter(|&r| p.get(r, "valid").unwrap() == "true")
+            .map(|r| num(&p, r, "height_px"))
+            .collect();
+        let a = h.iter().sum::<f64>() / h.len() as f64;
+        let ra = h.iter().map(|v| (v - a).abs()).sum::<f64>() / h.len() as f64;
+        let want = num(&t, i, "ra_c_px");
+        assert!((ra - want).abs() <= 1e-4 * want.max(1.0), "{sample}: {ra} vs {want}");
+        assert!((num(&p, 0, "mean_px") - a).abs() < 1e-3);
+        assert_eq!(h.len() as f64, num(&t, i, "valid_columns"));
+        // µm columns follow the calibration of the manifest (10 µm/px × the family's scale).
+        let u = num(&t, i, "um_per_px");
+        assert!((num(&p, 0, "height_um") - u * num(&p, 0, "height_px")).abs() < 1e-3 * u);
+        let jp = &json[i]["profile"];
+        assert_eq!(jp["height_px"].as_array().unwrap().len(), p.rows.len());
+        profiles += 1;
+        assert!(d.path().join("ov").join(format!("{sample}.png")).exists());
+    }
+    assert!(profiles >= 15, "{profiles}");
+    let flagged = (0..t.rows.len())
+        .filter(|&i| t.get(i, "qc").unwrap().starts_with("warn"))
+        .count();
+    assert!(flagged >= 2, "the small images at least");
+    for (flag, note) in [
+        (None, "included; --exclude-qc leaves them out"),
+        (Some("--exclude-qc"), "left out of every metric (--exclude-qc)"),
+    ] {
+        let mut args = vec!["compare", "scores.csv", "--by", "group", "--resamples", "200"];
+        args.extend(flag);
+        let o = run_in(d.path(), &args);
+        assert!(o.status.success(), "{}", text(&o));
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(out.contains(&format!("{flagged} row(s) flagged")), "{out}");
+        assert!(out.contains(note), "{out}");
+    }
+}

@@ -499,6 +499,26 @@ fn parameter_docs_state_the_real_defaults() {
             "Appearance",
             serde_json::to_value(synth::Appearance::default()).unwrap(),
         ),
+        (
+            "synth/optics.rs",
+            "Optics",
+            serde_json::to_value(synth::Optics::default()).unwrap(),
+        ),
+        (
+            "section/flatfield.rs",
+            "FlatFieldParams",
+            serde_json::to_value(section::FlatFieldParams::default()).unwrap(),
+        ),
+        (
+            "section/segment.rs",
+            "SegmentParams",
+            serde_json::to_value(section::SegmentParams::default()).unwrap(),
+        ),
+        (
+            "section/qc.rs",
+            "QcParams",
+            serde_json::to_value(section::QcParams::default()).unwrap(),
+        ),
     ];
     let mut checked = 0;
     for (file, name, defaults) in structs {
@@ -553,5 +573,180 @@ fn parameter_docs_state_the_real_defaults() {
             }
         }
     }
-    assert!(checked >= 25, "only {checked} defaults checked");
+    assert!(checked >= 45, "only {checked} defaults checked");
+}
+
+/// Scores section `i` of a broad set (JPEG q90, automatic crop) and returns (relative error
+/// against the truth over the measured columns, the score), or the error message.
+fn broad_one(seed: u64, i: usize) -> (synth::Condition, Result<(f64, section::SectionScore), String>) {
+    let (sp, d) = synth::broad_params(&SynthParams::default(), seed, i);
+    let s = synth::generate(&sp, seed, i);
+    let img = via(synth::Format::Jpeg, 90)(&s.image);
+    let r = section::score(&img, &Params::default(), Some(sp.um_per_px))
+        .map(|sc| {
+            let t = s
+                .truth
+                .ra_c_over(sc.crop.x0 as usize, sc.crop.x1 as usize)
+                .expect("crop inside the stalk");
+            ((sc.roughness.ra_c_px - t) / t, sc)
+        })
+        .map_err(|e| e.to_string());
+    (d.condition, r)
+}
+
+/// The bar on the broadened generator (`synth --family broad`), one test per condition
+/// on a dark and a light plate (sections `c` and `c + 10` of seed 8128, a seed the scorer was
+/// not developed on): every section within 5 % of its truth or flagged, none more than 10 % off
+/// with `qc = ok`; where the condition should be measurable (all but small images and
+/// low-contrast plates) within 5 % and `qc = ok`.
+fn broad_condition(c: usize, expect_clean: bool) {
+    use rayon::prelude::*;
+    let res: Vec<_> = [c, c + 10, c + 20, c + 30]
+        .into_par_iter()
+        .map(|i| (i, broad_one(8128, i)))
+        .collect();
+    for (i, (cond, r)) in res {
+        assert_eq!(cond, synth::CONDITIONS[c]);
+        match r {
+            Err(e) => assert!(!expect_clean, "{} #{i}: failed: {e}", cond.name()),
+            Ok((err, sc)) => {
+                let label = sc.qc.label();
+                if sc.qc.failure.is_none() && sc.qc.is_ok() {
+                    assert!(err.abs() <= 0.05, "{} #{i}: {:+.1} % with qc ok", cond.name(), 100.0 * err);
+                } else {
+                    assert!(!expect_clean, "{} #{i}: flagged {label} ({:+.1} %)", cond.name(), 100.0 * err);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn broad_even_light() {
+    broad_condition(0, true);
+}
+
+#[test]
+fn broad_illumination_ramp_and_vignetting() {
+    broad_condition(1, true);
+    // The ramp drops the light by 30–80 % across the frame: the flat-field correction is fitted
+    // and applied on every one of these sections.
+    for i in [1, 11] {
+        let (_, r) = broad_one(8128, i);
+        assert!(r.unwrap().1.flat_field_ramp.is_some());
+    }
+}
+
+#[test]
+fn broad_low_contrast_plates_are_measured_or_flagged() {
+    broad_condition(2, false);
+}
+
+#[test]
+fn broad_translucent_tissue_with_a_glow_band() {
+    broad_condition(3, true);
+}
+
+#[test]
+fn broad_specular_highlights() {
+    broad_condition(4, true);
+}
+
+#[test]
+fn broad_soft_shadows() {
+    broad_condition(5, true);
+}
+
+#[test]
+fn broad_defocus() {
+    broad_condition(6, true);
+}
+
+#[test]
+fn broad_small_images_are_flagged() {
+    broad_condition(7, false);
+    for i in [7, 17, 27, 37] {
+        let (_, r) = broad_one(8128, i);
+        let sc = r.expect("a small image is scored, with a flag").1;
+        assert!(sc.qc.label().contains("small image"), "{}", sc.qc.label());
+    }
+}
+
+#[test]
+fn broad_faces_near_the_top_border() {
+    broad_condition(8, true);
+}
+
+#[test]
+fn broad_all_conditions_at_once() {
+    broad_condition(9, true);
+}
+
+/// The issue's own failure: an 80 % illumination ramp with vignetting 0.5 made the profile dive
+/// into the stalk. Here on the first (sRGB) appearance family, both plates, with the study's
+/// stages only and with the flat-field correction: the corrected run is within 5 %.
+#[test]
+fn strong_ramp_and_vignetting_on_the_first_family() {
+    for (k, plate) in [PlateChoice::Dark, PlateChoice::Light].into_iter().enumerate() {
+        let mut sp = params(2.78, plate);
+        sp.appearance.gradient = 0.8;
+        sp.appearance.vignetting = 0.5;
+        let s = synth::generate(&sp, 4242, k);
+        let (m, t, sc) = measure(&rgb(&s.image), &s.truth, &Params::default());
+        assert!(sc.flat_field_ramp.is_some());
+        assert!(
+            (m - t).abs() <= 0.05 * t || !sc.qc.is_ok(),
+            "{plate:?}: {m:.3} vs {t:.3}, qc {}",
+            sc.qc.label()
+        );
+    }
+}
+
+/// "The crop box lies entirely on the plate" was reported as `status = ok` with Ra_c 179 px: a
+/// box given above the face must fail its quality checks instead.
+#[test]
+fn a_crop_on_the_plate_fails_its_checks() {
+    let s = synth::generate(&params(2.78, PlateChoice::Light), 77, 0);
+    let top = s.truth.top_rows.iter().flatten().cloned().fold(f64::INFINITY, f64::min);
+    let (x0, x1) = s.truth.eval_x;
+    let p = Params {
+        crop: section::CropMode::Fixed(section::CropBox {
+            x0,
+            y0: 0,
+            x1,
+            y1: (top - 40.0) as u32,
+        }),
+        ..Default::default()
+    };
+    match section::score(&rgb(&s.image), &p, Some(7.5)) {
+        Err(_) => {}
+        Ok(sc) => assert!(sc.qc.failure.is_some(), "qc {}", sc.qc.label()),
+    }
+}
+
+/// Calibration typed in mm (0.0075) or far too large (7500): a 5.4 mm stalk becomes 5 µm or
+/// 5 m wide, and the row warns; the right value (7.5) does not.
+#[test]
+fn implausible_calibrations_warn() {
+    let s = synth::generate(&params(2.78, PlateChoice::Dark), 78, 0);
+    for (u, warn) in [(7.5, false), (0.0075, true), (7500.0, true)] {
+        let sc = section::score(&rgb(&s.image), &Params::default(), Some(u)).unwrap();
+        assert_eq!(
+            sc.qc.label().contains("calibration implausible"),
+            warn,
+            "{u}: {}",
+            sc.qc.label()
+        );
+    }
+}
+
+/// The quality checks leave the existing, clean sections alone: `qc = ok` on the first family.
+#[test]
+fn clean_sections_are_qc_ok() {
+    for (k, plate) in [PlateChoice::Dark, PlateChoice::Light].into_iter().enumerate() {
+        let s = synth::generate(&params(6.03, plate), 79, k);
+        let sc = section::score(&rgb(&s.image), &Params::default(), Some(7.5)).unwrap();
+        assert!(sc.qc.is_ok(), "{plate:?}: {}", sc.qc.label());
+        assert!(sc.qc.contrast_de.unwrap() > 10.0);
+    }
 }

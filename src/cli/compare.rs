@@ -42,6 +42,10 @@ pub struct CompareArgs {
     /// Bar chart of failure rates with Wilson intervals, .png or .svg (repeatable).
     #[arg(long, value_name = "FILE")]
     pub rates_plot: Vec<PathBuf>,
+    /// Leave out rows flagged by the section quality checks (`qc = warn: …`), as failed rows
+    /// are; without it they are counted per group and kept.
+    #[arg(long)]
+    pub exclude_qc: bool,
     /// Print nothing on success (outputs are still written).
     #[arg(long, short)]
     pub quiet: bool,
@@ -71,6 +75,7 @@ impl CompareArgs {
             all_pairs: self.all_pairs,
             resamples: self.resamples,
             seed: self.seed,
+            exclude_qc: self.exclude_qc,
             ..CompareConfig::default()
         };
         config.validate()?;

@@ -62,6 +62,23 @@ pub struct SectionArgs {
     /// H1: drop below the face line at a corner, µm.
     #[arg(long, default_value_t = 400.0)]
     pub h1_drop_um: f64,
+    /// Flat-field correction fitted to the plate pixels: on (applied when the fitted
+    /// illumination varies by more than 4 % over the frame) or off (the study's pipeline).
+    #[arg(long, default_value = "on")]
+    pub flat_field: String,
+    /// Width of the column bands with their own Otsu level, pixels (0: one global level).
+    #[arg(long, default_value_t = 256)]
+    pub threshold_bands: u32,
+    /// Hysteresis: extend each column's edge upward through pixels at least this fraction of
+    /// the way from the plate to the threshold (1 disables).
+    #[arg(long, default_value_t = 0.5)]
+    pub hysteresis: f64,
+    /// QC: face contrast (ΔE76) below which a row warns.
+    #[arg(long, default_value_t = 6.0)]
+    pub qc_warn_contrast: f64,
+    /// QC: face contrast (ΔE76) below which a row fails.
+    #[arg(long, default_value_t = 2.0)]
+    pub qc_fail_contrast: f64,
 }
 
 impl SectionArgs {
@@ -89,6 +106,15 @@ impl SectionArgs {
         p.defects.h2_height_um = self.h2_height_um;
         p.defects.h2_max_width_um = self.h2_max_width_um;
         p.defects.h1_drop_um = self.h1_drop_um;
+        p.flat_field.enabled = match self.flat_field.as_str() {
+            "on" => true,
+            "off" => false,
+            other => anyhow::bail!("--flat-field: `{other}` is not one of on, off"),
+        };
+        p.segment.band_px = self.threshold_bands;
+        p.segment.hysteresis = self.hysteresis;
+        p.qc.warn_contrast_de = self.qc_warn_contrast;
+        p.qc.fail_contrast_de = self.qc_fail_contrast;
         p.validate()?;
         Ok(p)
     }
@@ -112,6 +138,14 @@ pub struct ScoreArgs {
     /// Write an overlay PNG per image (crop box and extracted profile) into this folder.
     #[arg(long)]
     overlays: Option<PathBuf>,
+    /// Write each section's extracted profile as CSV into this folder (column, x and height in
+    /// px and µm, valid flag, mean line).
+    #[arg(long)]
+    profiles: Option<PathBuf>,
+    /// Carry each section's profile in the JSON output (`profile`: column, height_px, valid,
+    /// mean_px); needs --json.
+    #[arg(long)]
+    json_profiles: bool,
     /// Calibration for every image, µm per pixel (a manifest row's um_per_px overrides it; TIFF
     /// resolution tags are used when neither is given).
     #[arg(long)]
@@ -167,6 +201,9 @@ pub fn run(a: ScoreArgs) -> anyhow::Result<ExitCode> {
             anyhow::bail!("--um-per-px must be a positive number, got {u}");
         }
     }
+    if a.json_profiles && a.json.is_none() {
+        anyhow::bail!("--json-profiles needs --json FILE");
+    }
     if a.inputs.is_empty() && a.manifest.is_none() {
         anyhow::bail!("nothing to score: give image files or folders, or --manifest");
     }
@@ -185,10 +222,15 @@ pub fn run(a: ScoreArgs) -> anyhow::Result<ExitCode> {
     if let Some(dir) = &a.overlays {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
+    if let Some(dir) = &a.profiles {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
     let opts = BatchOptions {
         um_per_px: a.um_per_px,
         max_pixels: a.max_pixels,
         overlays: a.overlays.clone(),
+        profiles: a.profiles.clone(),
+        keep_profiles: a.json_profiles,
     };
 
     let pb = progress(inputs.len(), a.quiet, "images");
@@ -232,15 +274,37 @@ pub fn run(a: ScoreArgs) -> anyhow::Result<ExitCode> {
         }
     }
     if let Some(p) = &a.json {
-        table.write_json(p)?;
+        if a.json_profiles {
+            let mut v = table.to_json();
+            if let serde_json::Value::Array(objs) = &mut v {
+                for (o, r) in objs.iter_mut().zip(&rows) {
+                    let prof = r
+                        .outcome
+                        .as_ref()
+                        .ok()
+                        .and_then(|s| s.profile.as_ref())
+                        .map(cutface::scores::profile_json)
+                        .unwrap_or(serde_json::Value::Null);
+                    if let serde_json::Value::Object(m) = o {
+                        m.insert("profile".into(), prof);
+                    }
+                }
+            }
+            let mut s = serde_json::to_string_pretty(&v)?;
+            s.push('\n');
+            cutface::table::write_atomic(p, s.as_bytes())?;
+        } else {
+            table.write_json(p)?;
+        }
     }
-    let failed: Vec<_> = rows
+    let failed: Vec<String> = rows.iter().filter_map(|r| r.failure()).collect();
+    let flagged = rows
         .iter()
-        .filter_map(|r| r.outcome.as_ref().err())
-        .collect();
+        .filter(|r| matches!(&r.outcome, Ok(s) if !s.qc.is_ok() && s.qc.failure.is_none()))
+        .count();
     if !a.quiet {
         eprintln!(
-            "cutface: scored {} of {} image(s), {} failed",
+            "cutface: scored {} of {} image(s), {} failed, {flagged} flagged by qc",
             rows.len() - failed.len(),
             rows.len(),
             failed.len()

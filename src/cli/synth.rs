@@ -67,6 +67,13 @@ pub struct SynthArgs {
     /// Value of a `group` column in the manifest (e.g. the tool).
     #[arg(long)]
     group: Option<String>,
+    /// Appearance family: `plain` (the default generator) or `broad` (the physical optics
+    /// family over ten conditions — even, ramp, low-contrast, glow, specular, shadow, defocus,
+    /// small, near-top, mixed — on dark and light plates in two groups A and B; see
+    /// docs/scoring-qc.md). With `broad`, --ra-px, --plate, --rotate-deg, --dust and
+    /// --scale-bar are drawn per section.
+    #[arg(long, default_value = "plain")]
+    family: String,
 }
 
 fn parse_defects(s: &str) -> anyhow::Result<DefectPlan> {
@@ -115,6 +122,11 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
         ..Default::default()
     };
     p.validate()?;
+    let broad = match a.family.as_str() {
+        "plain" => false,
+        "broad" => true,
+        other => anyhow::bail!("--family: `{other}` is not one of plain, broad"),
+    };
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create {}", a.out.display()))?;
     let digits = (a.n.max(1) as f64).log10().floor() as usize + 1;
@@ -122,13 +134,29 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
     let rows: Vec<anyhow::Result<Vec<String>>> = (0..a.n)
         .into_par_iter()
         .map(|i| {
-            let s = synth::generate(&p, a.seed, i);
+            let (sp, drawn) = if broad {
+                let (sp, d) = synth::broad_params(&p, a.seed, i);
+                (sp, Some(d))
+            } else {
+                (p.clone(), None)
+            };
+            let s = synth::generate(&sp, a.seed, i);
             let stem = format!("{}{:0digits$}", a.prefix, i + 1);
             let path = synth::write_section(&a.out, &stem, &s, format, a.jpeg_quality)?;
             let t = &s.truth;
+            let group = match (&a.group, &drawn) {
+                (Some(g), _) => g.clone(),
+                (None, Some(d)) => d.group.to_string(),
+                (None, None) => String::new(),
+            };
             Ok(vec![
                 path.file_name().unwrap().to_string_lossy().into_owned(),
-                a.group.clone().unwrap_or_default(),
+                group,
+                drawn
+                    .as_ref()
+                    .map(|d| d.condition.name().to_string())
+                    .unwrap_or_default(),
+                drawn.as_ref().map(|d| fmt_f64(d.plate_de)).unwrap_or_default(),
                 fmt_f64(t.um_per_px),
                 fmt_f64(t.ra_c_px),
                 fmt_f64(t.ra_c_um),
@@ -142,6 +170,8 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
     let mut table = Table::new([
         "path",
         "group",
+        "condition",
+        "plate_de",
         "um_per_px",
         "true_ra_c_px",
         "true_ra_c_um",
@@ -153,8 +183,15 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
     for r in rows {
         table.rows.push(r?);
     }
-    if a.group.is_none() {
-        let g = table.col("group").unwrap();
+    let mut drop = vec![];
+    if !broad {
+        drop.extend(["condition", "plate_de"]);
+        if a.group.is_none() {
+            drop.push("group");
+        }
+    }
+    for name in drop {
+        let g = table.col(name).unwrap();
         table.columns.remove(g);
         for r in &mut table.rows {
             r.remove(g);

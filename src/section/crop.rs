@@ -24,6 +24,7 @@
 //!    to `band_below_px` below the lowest.
 
 use super::colour::srgb_to_lab;
+use super::flatfield::{self, FlatFieldParams, Gain};
 use super::plane::{CropBox, Pixels, Rgb};
 use crate::error::{Error, Result};
 use image::{GrayImage, Luma};
@@ -149,6 +150,8 @@ pub struct Coarse {
     pub extent: (u32, u32),
     /// Median ΔE76 of the stalk region from the plate.
     pub contrast_de: f64,
+    /// The illumination gain divided out before this segmentation (None: none was needed).
+    pub gain: Option<Gain>,
 }
 
 impl Coarse {
@@ -236,9 +239,18 @@ fn robust_line(pts: &[(f64, f64)]) -> (f64, f64) {
     line
 }
 
-/// The coarse pass (steps 1–4 above) on a whole frame.
+/// The coarse pass (steps 1–4 above) on a whole frame, with the default flat-field correction.
 pub fn coarse(pix: &Pixels, p: &CropParams) -> Result<Coarse> {
+    coarse_with(pix, p, &FlatFieldParams::default())
+}
+
+/// The coarse pass with flat-field parameters `ff`: segment the reduced frame; fit the
+/// illumination gain to the plate pixels it found (at least 3 coarse px from the stalk; the
+/// frame's borders when it found none); when the gain is significant, correct the reduced frame
+/// and segment again — the retry with the corrected background.
+pub fn coarse_with(pix: &Pixels, p: &CropParams, ff: &FlatFieldParams) -> Result<Coarse> {
     p.validate()?;
+    ff.validate()?;
     let (w, h) = (pix.width(), pix.height());
     let factor = w.max(h).div_ceil(p.coarse_size_px).max(1);
     let small: Rgb = pix.downsample(factor);
@@ -248,6 +260,45 @@ pub fn coarse(pix: &Pixels, p: &CropParams) -> Result<Coarse> {
             "image {w}×{h} px is too small to find a stalk in"
         )));
     }
+    let first = segment_small(&small, factor, p);
+    if !ff.enabled {
+        return first;
+    }
+    let plate: Vec<bool> = match &first {
+        Ok(c) => {
+            let near = imageproc::morphology::dilate(
+                &c.stalk,
+                imageproc::distance_transform::Norm::LInf,
+                3,
+            );
+            near.as_raw().iter().map(|v| *v == 0).collect()
+        }
+        Err(_) => (0..(cw * ch) as usize)
+            .map(|i| {
+                let (x, y) = ((i as u32) % cw, (i as u32) / cw);
+                y < ch * 9 / 10 && (y < ch / 4 || x < cw / 8 || x >= cw - cw / 8)
+            })
+            .collect(),
+    };
+    match flatfield::fit(&small, &plate, factor, (w, h), ff) {
+        Some(g) if g.significant(ff) => {
+            let mut corr = small.clone();
+            g.apply(&mut corr, 0, 0, factor);
+            match segment_small(&corr, factor, p) {
+                Ok(mut c) => {
+                    c.gain = Some(g);
+                    Ok(c)
+                }
+                Err(e) => first.or(Err(e)),
+            }
+        }
+        _ => first,
+    }
+}
+
+/// Steps 2–4 on the reduced frame `small` (`factor` full-resolution px per pixel).
+fn segment_small(small: &Rgb, factor: u32, p: &CropParams) -> Result<Coarse> {
+    let (cw, ch) = (small.width() as u32, small.height() as u32);
     let lab: Vec<[f32; 3]> = (0..small.r.data.len())
         .map(|i| srgb_to_lab(small.r.data[i], small.g.data[i], small.b.data[i]))
         .collect();
@@ -372,6 +423,7 @@ pub fn coarse(pix: &Pixels, p: &CropParams) -> Result<Coarse> {
         face: (left, right),
         extent: (lc, rc + 1),
         contrast_de: contrast,
+        gain: None,
     })
 }
 

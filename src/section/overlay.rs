@@ -1,14 +1,20 @@
 //! Overlays for checking a section by eye: the photo with the crop box (yellow), the extracted
-//! profile (red), its mean line (cyan) and the stalk outline of the coarse pass (blue dots),
-//! and a caption with Ra_c.
+//! profile (red), its mean line (cyan) and the stalk outline of the coarse pass (blue, drawn
+//! as 3×3 dots every other column so it shows on any plate), and a caption with the sample
+//! name, Ra_c, the H1/H2/H3 calls and the quality-check reasons.
 
 use super::pipeline::SectionScore;
 use image::{DynamicImage, Rgb, RgbImage};
 use imageproc::drawing::{draw_filled_rect_mut, draw_hollow_rect_mut, draw_text_mut};
 use imageproc::rect::Rect;
 
-/// Draws the overlay of `s` on `img`.
+/// Draws the overlay of `s` on `img` (caption without a sample name).
 pub fn draw(img: &DynamicImage, s: &SectionScore) -> RgbImage {
+    draw_named(img, s, "")
+}
+
+/// Draws the overlay of `s` on `img`, naming the sample `name` in the caption.
+pub fn draw_named(img: &DynamicImage, s: &SectionScore, name: &str) -> RgbImage {
     let mut out = img.to_rgb8();
     let (w, h) = out.dimensions();
     let c = s.crop;
@@ -21,11 +27,16 @@ pub fn draw(img: &DynamicImage, s: &SectionScore) -> RgbImage {
         }
     }
     if let Some(o) = &s.outline {
-        for (x, t) in o.iter().enumerate().step_by(4) {
+        for (x, t) in o.iter().enumerate().step_by(2) {
             if let Some(t) = t {
                 let y = t.round() as i64;
-                if y >= 0 && (y as u32) < h {
-                    out.put_pixel(x as u32, y as u32, Rgb([60, 120, 255]));
+                for dy in -1..=1i64 {
+                    for dx in -1..=1i64 {
+                        let (xx, yy) = (x as i64 + dx, y + dy);
+                        if xx >= 0 && yy >= 0 && (xx as u32) < w && (yy as u32) < h {
+                            out.put_pixel(xx as u32, yy as u32, Rgb([40, 110, 255]));
+                        }
+                    }
                 }
             }
         }
@@ -57,12 +68,65 @@ pub fn draw(img: &DynamicImage, s: &SectionScore) -> RgbImage {
         .um_per_px
         .map(|u| format!(" = {:.2} µm", s.roughness.ra_c_px * u))
         .unwrap_or_default();
-    let text = format!(
-        "Ra_c {:.2} px{um}   tilt {:.2}°   {} valid columns",
-        s.roughness.ra_c_px, s.roughness.tilt_deg, s.roughness.valid_columns
-    );
-    caption(&mut out, &text);
+    let call = |v: Option<bool>| match v {
+        Some(true) => "yes",
+        Some(false) => "no",
+        None => "n/a",
+    };
+    let head = if name.is_empty() {
+        String::new()
+    } else {
+        format!("{name}   ")
+    };
+    let lines = vec![
+        format!(
+            "{head}Ra_c {:.2} px{um}   tilt {:.2}°   {} valid columns",
+            s.roughness.ra_c_px, s.roughness.tilt_deg, s.roughness.valid_columns
+        ),
+        format!(
+            "H1 tip breakage {}   H2 incomplete {}   H3 oblique {}",
+            call(s.defects.h1_tip_breakage),
+            call(s.defects.h2_incomplete),
+            call(Some(s.defects.h3_oblique))
+        ),
+        format!(
+            "qc: {}{}",
+            if s.qc.failure.is_some() {
+                "FAILED "
+            } else {
+                ""
+            },
+            s.qc.label()
+        ),
+    ];
+    caption_lines(&mut out, &lines);
     out
+}
+
+/// Writes `lines` in a dark box at the top-left corner, one below the other.
+pub fn caption_lines(img: &mut RgbImage, lines: &[String]) {
+    let font = ab_glyph::FontRef::try_from_slice(crate::plot::FONT_BYTES).expect("embedded font");
+    let scale = (img.height() as f32 / 40.0).clamp(12.0, 36.0);
+    let longest = lines.iter().map(|l| l.chars().count()).max().unwrap_or(0);
+    let bw = ((longest as f32) * scale * 0.55) as u32 + 12;
+    let lh = (scale * 1.3) as u32;
+    let bh = lh * lines.len() as u32 + (scale * 0.2) as u32;
+    draw_filled_rect_mut(
+        img,
+        Rect::at(0, 0).of_size(bw.min(img.width()).max(1), bh.min(img.height()).max(1)),
+        Rgb([20, 20, 20]),
+    );
+    for (i, l) in lines.iter().enumerate() {
+        draw_text_mut(
+            img,
+            Rgb([255, 255, 255]),
+            6,
+            (scale * 0.15) as i32 + (i as u32 * lh) as i32,
+            scale,
+            &font,
+            l,
+        );
+    }
 }
 
 /// Writes `text` in a dark box at the top-left corner.

@@ -5,6 +5,8 @@ use super::blur::{self, BlurParams};
 use super::colour::{self, Channel};
 use super::crop::{self, Coarse, CropMode, CropParams};
 use super::defects::{self, DefectParams, Defects};
+use super::flatfield::FlatFieldParams;
+use super::qc::{self, Qc, QcParams};
 use super::morph::{self, MorphParams};
 use super::plane::{CropBox, Pixels};
 use super::scanline::{self, Edge};
@@ -39,6 +41,11 @@ pub struct Params {
     pub lambda_c_um: Option<f64>,
     /// Failure-mode thresholds.
     pub defects: DefectParams,
+    /// Flat-field correction fitted to the plate (default on, degree 3, applied above a 4 %
+    /// ramp).
+    pub flat_field: FlatFieldParams,
+    /// Quality-check thresholds (the `qc` column).
+    pub qc: QcParams,
 }
 
 impl Params {
@@ -48,6 +55,9 @@ impl Params {
         blur::check_size(usize::MAX, usize::MAX, self.blur.sigma_px)?;
         self.roughness.validate()?;
         self.defects.validate()?;
+        self.segment.validate()?;
+        self.flat_field.validate()?;
+        self.qc.validate()?;
         if let Some(l) = self.lambda_c_um {
             if !(l.is_finite() && l > 0.0) {
                 return Err(Error::param(
@@ -63,8 +73,10 @@ impl Params {
 /// Wall time spent in each stage of one [`score`] call, seconds.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StageTimes {
-    /// Coarse pass and crop box.
+    /// Coarse pass (with its flat-field fit and retry) and crop box.
     pub crop: f64,
+    /// Flat-field correction of the crop.
+    pub flat_field: f64,
     /// Gaussian filter (including extracting the crop).
     pub blur: f64,
     /// Colour conversion and quantisation (including the plate colour sample).
@@ -77,6 +89,8 @@ pub struct StageTimes {
     pub scanline: f64,
     /// Roughness and failure modes.
     pub metrics: f64,
+    /// Quality checks.
+    pub qc: f64,
 }
 
 /// Everything the pipeline found for one section.
@@ -107,6 +121,15 @@ pub struct SectionScore {
     /// The stalk's topmost row per image column from the coarse pass (None off the stalk), when
     /// the coarse pass succeeded.
     pub outline: Option<Vec<Option<f64>>>,
+    /// Visible stalk width from the coarse pass, px (None without it).
+    pub stalk_width_px: Option<f64>,
+    /// Variation of the illumination gain that was divided out ((max − min) over the frame),
+    /// None when no flat-field correction was applied.
+    pub flat_field_ramp: Option<f64>,
+    /// Columns whose edge the hysteresis extended upward.
+    pub extended_columns: usize,
+    /// Quality checks.
+    pub qc: Qc,
     /// Time per stage.
     pub times: StageTimes,
 }
@@ -143,8 +166,14 @@ pub fn score(img: &DynamicImage, params: &Params, um_per_px: Option<f64>) -> Res
     };
     // 1. Crop (the coarse pass also gives the plate colour and the outline for H1).
     let coarse: Option<Coarse> = match params.crop {
-        CropMode::Auto => Some(crop::coarse(&pix, &params.crop_params)?),
-        CropMode::Fixed(_) => crop::coarse(&pix, &params.crop_params).ok(),
+        CropMode::Auto => Some(crop::coarse_with(
+            &pix,
+            &params.crop_params,
+            &params.flat_field,
+        )?),
+        CropMode::Fixed(_) => {
+            crop::coarse_with(&pix, &params.crop_params, &params.flat_field).ok()
+        }
     };
     let cbox = match params.crop {
         CropMode::Auto => crop::auto_box(
@@ -174,7 +203,12 @@ pub fn score(img: &DynamicImage, params: &Params, um_per_px: Option<f64>) -> Res
     let (cw, ch) = (cbox.width() as usize, cbox.height() as usize);
     let blur_cut =
         |p: &super::plane::Plane| blur::gaussian_blur(p, &params.blur).sub(ox, oy, cw, ch);
-    let rgb = pix.extract(ext);
+    let mut rgb = pix.extract(ext);
+    let gain = coarse.as_ref().and_then(|c| c.gain.as_ref());
+    if let Some(g) = gain {
+        g.apply(&mut rgb, ext.x0, ext.y0, 1);
+    }
+    lap(&mut times.flat_field);
 
     // 2–3. Gaussian filter and colour conversion. Gray is linear in R, G, B, so converting
     // first and blurring one plane gives the same result as blurring three.
@@ -207,11 +241,14 @@ pub fn score(img: &DynamicImage, params: &Params, um_per_px: Option<f64>) -> Res
 
     // 4. Segmentation.
     let polarity = segment::resolve_polarity(&q, params.segment.polarity);
-    let level = match params.segment.level {
-        Level::Otsu => segment::otsu_level(&q),
-        Level::Fixed(t) => t,
+    let (level, levels) = match params.segment.level {
+        Level::Otsu => {
+            let t = segment::otsu_level(&q);
+            (t, segment::column_levels(&q, t, &params.segment))
+        }
+        Level::Fixed(t) => (t, vec![t; q.width() as usize]),
     };
-    let mask = segment::threshold(&q, level, polarity);
+    let mask = segment::threshold_columns(&q, &levels, polarity);
     lap(&mut times.segment);
 
     // 5. Morphology.
@@ -220,12 +257,25 @@ pub fn score(img: &DynamicImage, params: &Params, um_per_px: Option<f64>) -> Res
 
     // 6. Scanline.
     let mut profile = scanline::scan(&mask, cbox, h, um_per_px);
+    let extended = match segment::plate_level(&q, &mask) {
+        Some(plate) => scanline::extend_up(
+            &mut profile,
+            &q,
+            plate,
+            &levels,
+            params.segment.hysteresis,
+            params.segment.hysteresis_max_px,
+            cbox,
+            h,
+        ),
+        None => 0,
+    };
+    // Refine on linear planes: the blurred RGB, or the (linear) gray channel itself.
+    let planes: Vec<&super::plane::Plane> = match &blurred_rgb {
+        Some(b) => vec![&b.r, &b.g, &b.b],
+        None => vec![&chan],
+    };
     if params.edge == Edge::Subpixel {
-        // Refine on linear planes: the blurred RGB, or the (linear) gray channel itself.
-        let planes: Vec<&super::plane::Plane> = match &blurred_rgb {
-            Some(b) => vec![&b.r, &b.g, &b.b],
-            None => vec![&chan],
-        };
         scanline::refine(&mut profile, &planes, cbox, h, params.blur.sigma_px);
     }
     lap(&mut times.scanline);
@@ -251,6 +301,33 @@ pub fn score(img: &DynamicImage, params: &Params, um_per_px: Option<f64>) -> Res
         &params.defects,
     );
     lap(&mut times.metrics);
+    let colours = qc::edge_colours(
+        &profile,
+        &planes,
+        cbox,
+        h,
+        params.blur.sigma_px,
+        blurred_rgb.as_ref().map(|_| bg_lab),
+    );
+    let stalk_width_px = coarse
+        .as_ref()
+        .map(|c| ((c.extent.1 - c.extent.0) * c.factor).min(w) as f64);
+    let qc = qc::check(
+        &qc::QcInput {
+            profile: &profile,
+            crop: cbox,
+            size: (w, h),
+            outline: outline.as_deref(),
+            coarse_factor: coarse.as_ref().map_or(1, |c| c.factor),
+            stalk_width_px,
+            um_per_px,
+            colours,
+            defects: &defects,
+            sigma_px: params.blur.sigma_px,
+        },
+        &params.qc,
+    );
+    lap(&mut times.qc);
     Ok(SectionScore {
         width: w,
         height: h,
@@ -264,6 +341,10 @@ pub fn score(img: &DynamicImage, params: &Params, um_per_px: Option<f64>) -> Res
         bg_lab,
         mask,
         outline,
+        stalk_width_px,
+        flat_field_ramp: gain.map(|g| g.ramp),
+        extended_columns: extended,
+        qc,
         times,
     })
 }

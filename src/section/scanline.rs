@@ -150,6 +150,70 @@ pub fn refine(
     }
 }
 
+/// Hysteresis (the segmentation's second level): extends each valid column of `profile`
+/// (from [`scan`] of the crop `crop` of an image `image_height` rows tall) upward through the
+/// contiguous pixels of the quantised channel `q` that lie at least `frac` of the way from the
+/// plate's level `plate` to the column's threshold `levels[x]` — at most `max_px` rows. A run
+/// that would go further, or reach the crop's top row, is not a paler band under the face but
+/// something else standing there (a shadow, the plate itself), and the column keeps its edge.
+/// Returns the number of columns extended.
+#[allow(clippy::too_many_arguments)]
+pub fn extend_up(
+    profile: &mut Profile,
+    q: &GrayImage,
+    plate: u8,
+    levels: &[u8],
+    frac: f64,
+    max_px: u32,
+    crop: CropBox,
+    image_height: u32,
+) -> usize {
+    if frac >= 1.0 {
+        return 0;
+    }
+    let w = q.width() as usize;
+    let raw = q.as_raw();
+    let mut n = 0;
+    for (x, (ht, ok)) in profile
+        .heights_px
+        .iter_mut()
+        .zip(&profile.valid)
+        .enumerate()
+    {
+        if !ok {
+            continue;
+        }
+        let t = (image_height as f64 - *ht - crop.y0 as f64).round() as i64;
+        let (p, l) = (plate as f64, levels[x] as f64);
+        if (l - p).abs() < 2.0 {
+            continue;
+        }
+        let low = p + frac * (l - p);
+        let pass = |v: u8| {
+            if l > p {
+                v as f64 > low
+            } else {
+                (v as f64) < low
+            }
+        };
+        let mut top = t;
+        let mut stopped = false;
+        while top > 0 && t - top < max_px as i64 {
+            if pass(raw[(top - 1) as usize * w + x]) {
+                top -= 1;
+            } else {
+                stopped = true;
+                break;
+            }
+        }
+        if stopped && top < t {
+            *ht += (t - top) as f64;
+            n += 1;
+        }
+    }
+    n
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -42,6 +42,9 @@ pub struct CompareConfig {
     pub seed: u64,
     /// Significance level used only for the plain-language notes (fraction). Default: 0.05.
     pub alpha: f64,
+    /// Leave out rows flagged by the section quality checks (`qc` starting with `warn`), as
+    /// failed rows are. Default: `false`.
+    pub exclude_qc: bool,
 }
 
 impl Default for CompareConfig {
@@ -55,6 +58,7 @@ impl Default for CompareConfig {
             resamples: 10_000,
             seed: 1,
             alpha: 0.05,
+            exclude_qc: false,
         }
     }
 }
@@ -133,6 +137,9 @@ pub struct GroupInfo {
     pub rows: usize,
     /// Of those, rows with `status = failed` (left out of every metric).
     pub failed: usize,
+    /// Of the rows not failed, those flagged by the quality checks (`qc = warn: …`); left out
+    /// of every metric with `exclude_qc`.
+    pub flagged: usize,
 }
 
 /// The summary of one group for one metric.
@@ -229,11 +236,13 @@ pub(crate) struct Grouping {
     pub names: Vec<String>,
     /// For each row, its group index (`None`: empty `by` cell).
     pub of_row: Vec<Option<usize>>,
-    /// For each row, whether it has `status = failed`.
+    /// For each row, whether it has `status = failed` (or, with `exclude_qc`, is flagged).
     pub failed: Vec<bool>,
+    /// For each row not failed, whether its `qc` is a warning.
+    pub flagged: Vec<bool>,
 }
 
-fn group_rows(table: &Table, by: &[String]) -> Result<Grouping> {
+fn group_rows(table: &Table, by: &[String], exclude_qc: bool) -> Result<Grouping> {
     let cols = by
         .iter()
         .map(|c| table.require(c))
@@ -241,9 +250,14 @@ fn group_rows(table: &Table, by: &[String]) -> Result<Grouping> {
     let status = table.col("status");
     let mut names: Vec<String> = Vec::new();
     let mut of_row = Vec::with_capacity(table.rows.len());
+    let qc = table.col("qc");
     let mut failed = Vec::with_capacity(table.rows.len());
+    let mut flagged = Vec::with_capacity(table.rows.len());
     for row in &table.rows {
-        failed.push(status.is_some_and(|s| row[s].eq_ignore_ascii_case("failed")));
+        let f = status.is_some_and(|s| row[s].eq_ignore_ascii_case("failed"));
+        let w = !f && qc.is_some_and(|q| row[q].trim_start().starts_with("warn"));
+        failed.push(f || (exclude_qc && w));
+        flagged.push(w);
         let parts: Vec<&str> = cols.iter().map(|&c| row[c].as_str()).collect();
         if parts.iter().any(|p| p.is_empty()) {
             of_row.push(None);
@@ -263,6 +277,7 @@ fn group_rows(table: &Table, by: &[String]) -> Result<Grouping> {
         names,
         of_row,
         failed,
+        flagged,
     })
 }
 
@@ -328,7 +343,7 @@ pub fn unit_of(column: &str) -> Option<&'static str> {
 pub fn compare(table: &Table, cfg: &CompareConfig) -> Result<CompareReport> {
     cfg.validate()?;
     let path = table.path.as_deref();
-    let grouping = group_rows(table, &cfg.by)?;
+    let grouping = group_rows(table, &cfg.by, cfg.exclude_qc)?;
     let names = &grouping.names;
     let by_label = cfg.by.join("/");
     if names.len() < 2 {
@@ -361,14 +376,21 @@ pub fn compare(table: &Table, cfg: &CompareConfig) -> Result<CompareReport> {
             name: n.clone(),
             rows: 0,
             failed: 0,
+            flagged: 0,
         })
         .collect();
     let mut ungrouped_rows = 0;
-    for (g, f) in grouping.of_row.iter().zip(&grouping.failed) {
+    for ((g, f), w) in grouping
+        .of_row
+        .iter()
+        .zip(&grouping.failed)
+        .zip(&grouping.flagged)
+    {
         match g {
             Some(g) => {
                 groups[*g].rows += 1;
-                groups[*g].failed += usize::from(*f);
+                groups[*g].failed += usize::from(*f && !*w);
+                groups[*g].flagged += usize::from(*w);
             }
             None => ungrouped_rows += 1,
         }
@@ -401,6 +423,25 @@ pub fn compare(table: &Table, cfg: &CompareConfig) -> Result<CompareReport> {
             0,
             format!(
                 "{failed} row(s) with status = failed are left out of every metric ({}).",
+                per.join(", ")
+            ),
+        );
+    }
+    let flagged: usize = groups.iter().map(|g| g.flagged).sum();
+    if flagged > 0 {
+        let per: Vec<String> = groups
+            .iter()
+            .map(|g| format!("{} {} of {}", g.name, g.flagged, g.rows))
+            .collect();
+        notes.insert(
+            0,
+            format!(
+                "{flagged} row(s) flagged by the quality checks (qc = warn) are {} ({}).",
+                if cfg.exclude_qc {
+                    "left out of every metric (--exclude-qc)"
+                } else {
+                    "included; --exclude-qc leaves them out"
+                },
                 per.join(", ")
             ),
         );

@@ -115,6 +115,9 @@ impl CompareReport {
                 if g.failed > 0 {
                     let _ = write!(x, ", {} failed", g.failed);
                 }
+                if g.flagged > 0 {
+                    let _ = write!(x, ", {} flagged by qc", g.flagged);
+                }
                 if self.reference.as_deref() == Some(g.name.as_str()) {
                     x.push_str(if self.reference_is_default {
                         ", reference: first group"
@@ -201,6 +204,7 @@ impl CompareReport {
                 }
                 if let Some(info) = self.groups.iter().find(|i| i.name == g.group) {
                     row.push(("failed", info.failed.to_string()));
+                    row.push(("flagged_qc", info.flagged.to_string()));
                 }
                 t.push_named(&row);
             }

@@ -97,6 +97,8 @@ pub struct SynthParams {
     pub defects: DefectPlan,
     /// Appearance template (the plate is set per section).
     pub appearance: Appearance,
+    /// Render with the physical optics family instead of `appearance` (default None).
+    pub optics: Option<super::optics::Optics>,
 }
 
 impl Default for SynthParams {
@@ -119,6 +121,7 @@ impl Default for SynthParams {
             border_contact: false,
             defects: DefectPlan::default(),
             appearance: Appearance::default(),
+            optics: None,
         }
     }
 }
@@ -127,10 +130,10 @@ impl SynthParams {
     /// Checks the parameters (errors name the parameter).
     pub fn validate(&self) -> crate::Result<()> {
         use crate::Error;
-        if self.width < 200 || self.height < 150 {
+        if self.width < 150 || self.height < 110 {
             return Err(Error::param(
                 "width/height",
-                "sections must be at least 200×150 px",
+                "sections must be at least 150×110 px",
             ));
         }
         if (self.width as u64) * (self.height as u64) > 100_000_000 {
@@ -681,7 +684,10 @@ pub fn generate(p: &SynthParams, seed: u64, index: usize) -> Section {
         plate,
         ..p.appearance.clone()
     };
-    let mut image = render_with_marks(&cov, &marks, &app, s);
+    let mut image = match &p.optics {
+        Some(o) => super::optics::render(&cov, &marks, &top_rows, o, s),
+        None => render_with_marks(&cov, &marks, &app, s),
+    };
     if p.scale_bar {
         draw_scale_bar(&mut image, um, plate, (ul, ur));
     }

@@ -1,10 +1,15 @@
 //! Synthetic sections with ground truth: the appearance model (shared with the DEM renderer)
-//! and the generator of microscope-like photos from a known face profile.
+//! and the generator of microscope-like photos from a known face profile; a second, physical
+//! appearance family ([`optics`]) and the broadened set drawn over hard conditions ([`family`]).
 
 pub mod appearance;
+pub mod family;
 pub mod generate;
+pub mod optics;
 pub mod write;
 
+pub use family::{broad_params, Condition, CONDITIONS};
+pub use optics::Optics;
 pub use appearance::{render, Appearance, Coverage, Mark, Plate};
 pub use generate::{generate, DefectPlan, PlateChoice, Section, SynthParams, TrueDefects, Truth};
 pub use write::{encode, write_section, Format};
