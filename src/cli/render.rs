@@ -167,6 +167,7 @@ fn resolve(a: RenderArgs) -> anyhow::Result<Config> {
         gap_tolerance: a.gap_tol,
         clamp_depth: a.clamp_depth,
         loose: a.loose.parse::<Loose>()?,
+        ..FragmentParams::default()
     };
     fragment.validate()?;
     let view = ViewParams {

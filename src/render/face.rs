@@ -85,6 +85,16 @@ pub fn pieces(
                     end.name()
                 )));
             }
+            let min = (fp.min_piece_frac * p.len() as f64).ceil() as usize;
+            if f.indices.len() < min {
+                return Err(Error::Section(format!(
+                    "the piece at the {} end has only {} of {} particles (< {:.0} %): a chip or a lone particle, not a retained stalk",
+                    end.name(),
+                    f.indices.len(),
+                    p.len(),
+                    100.0 * fp.min_piece_frac
+                )));
+            }
             Ok(Piece {
                 end,
                 axis,

@@ -128,6 +128,10 @@ pub struct FragmentParams {
     pub clamp_depth: f64,
     /// Keep or drop loose particles. Default [`Loose::Keep`].
     pub loose: Loose,
+    /// Smallest retained piece, as a fraction of the snapshot's particles: a smaller one is a
+    /// chip or a lone particle, not a stalk (a stalk cut in two leaves pieces of tens of per
+    /// cent each), and its row fails (dimensionless). Default 0.05.
+    pub min_piece_frac: f64,
 }
 
 impl Default for FragmentParams {
@@ -136,6 +140,7 @@ impl Default for FragmentParams {
             gap_tolerance: 0.1,
             clamp_depth: 1.0,
             loose: Loose::Keep,
+            min_piece_frac: 0.05,
         }
     }
 }
@@ -148,6 +153,9 @@ impl FragmentParams {
         }
         if !(self.clamp_depth > 0.0 && self.clamp_depth.is_finite()) {
             return Err(Error::param("--clamp-depth", "must be a finite number > 0"));
+        }
+        if !(0.0..1.0).contains(&self.min_piece_frac) {
+            return Err(Error::param("min_piece_frac", "must lie in [0, 1)"));
         }
         Ok(())
     }
@@ -220,31 +228,45 @@ pub fn proximity_pairs(p: &Particles, tol: f64) -> Vec<(usize, usize)> {
     out
 }
 
-/// Indices of the particles held by the clamp at `end` of `axis`.
+/// The `k`-th smallest of `v` (1-based), `k` clamped to `v`'s length.
+fn kth(mut v: Vec<f64>, k: usize) -> f64 {
+    let k = k.clamp(1, v.len()) - 1;
+    *v.select_nth_unstable_by(k, f64::total_cmp).1
+}
+
+/// Indices of the particles held by the clamp at `end` of `axis`: those within `clamp_depth`
+/// median diameters of the stalk's end, the end being the surface of the ⌈0.5 %⌉-th most
+/// extreme particle — so a lone chip or particle that strayed beyond the end does not define
+/// where the clamp is (with fewer than 200 particles, the most extreme one).
 pub fn clamped(p: &Particles, axis: Axis, end: End, clamp_depth: f64) -> Vec<usize> {
     let a = axis.index();
     let mut d: Vec<f64> = p.radii.iter().map(|r| 2.0 * r).collect();
     d.sort_by(f64::total_cmp);
     let band = clamp_depth * d[d.len() / 2];
+    let k = (p.len() as f64 * 0.005).ceil() as usize;
     match end {
         End::Min => {
-            let lo = p
-                .positions
-                .iter()
-                .zip(&p.radii)
-                .map(|(q, r)| q[a] - r)
-                .fold(f64::INFINITY, f64::min);
+            let lo = kth(
+                p.positions
+                    .iter()
+                    .zip(&p.radii)
+                    .map(|(q, r)| q[a] - r)
+                    .collect(),
+                k,
+            );
             (0..p.len())
                 .filter(|&i| p.positions[i][a] - p.radii[i] <= lo + band)
                 .collect()
         }
         End::Max => {
-            let hi = p
-                .positions
-                .iter()
-                .zip(&p.radii)
-                .map(|(q, r)| q[a] + r)
-                .fold(f64::NEG_INFINITY, f64::max);
+            let hi = -kth(
+                p.positions
+                    .iter()
+                    .zip(&p.radii)
+                    .map(|(q, r)| -(q[a] + r))
+                    .collect(),
+                k,
+            );
             (0..p.len())
                 .filter(|&i| p.positions[i][a] + p.radii[i] >= hi - band)
                 .collect()
@@ -278,11 +300,19 @@ pub fn retained(p: &Particles, axis: Axis, end: End, params: &FragmentParams) ->
             Connectivity::Proximity
         }
     };
-    let roots = |g: &mut Dsu, v: &[usize]| -> std::collections::HashSet<usize> {
-        v.iter().map(|&i| g.find(i)).collect()
+    // The piece held at each end is the largest fragment reaching the end region; chips and
+    // fragments that also touch it are not part of the face.
+    let mut size = vec![0usize; n];
+    for i in 0..n {
+        let r = g.find(i);
+        size[r] += 1;
+    }
+    let largest = |g: &mut Dsu, v: &[usize]| -> std::collections::HashSet<usize> {
+        let r = v.iter().map(|&i| g.find(i)).max_by_key(|&r| (size[r], usize::MAX - r));
+        r.into_iter().collect()
     };
-    let base = roots(&mut g, &clamped(p, axis, end, params.clamp_depth));
-    let other = roots(&mut g, &clamped(p, axis, end.other(), params.clamp_depth));
+    let base = largest(&mut g, &clamped(p, axis, end, params.clamp_depth));
+    let other = largest(&mut g, &clamped(p, axis, end.other(), params.clamp_depth));
     let mut state = vec![0u8; n]; // 0 free, 1 retained, 2 other clamp, 3 loose
     for (i, s) in state.iter_mut().enumerate() {
         let r = g.find(i);

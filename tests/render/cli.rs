@@ -454,3 +454,109 @@ fn output_does_not_depend_on_the_thread_count() {
     }
     assert_eq!(outs[0], outs[1]);
 }
+
+/// The Yade case in miniature: a bonded stalk sheared through (two halves, each bonded
+/// inside, no bond across the cut), a 22-sphere chip bonded to itself lying beside the stalk at
+/// the min end, a few 2-sphere fragments beside it at mid-height, and one lone sphere that
+/// strayed beyond the max end; written as Yade `export.textExt` with `id` (offset by 1000, so
+/// ids are not row numbers) and `fixed` attributes, and the intact bonds as a plain `id1 id2`
+/// table. `render --base both` must score the two halves — the particle counts of the halves
+/// exactly, chips, fragments and the stray sphere ignored — with bonds and without.
+#[test]
+fn sheared_yade_stalk_with_a_plain_bond_table_scores_both_halves() {
+    use std::fmt::Write as _;
+    let d = tempfile::tempdir().unwrap();
+    let cyl = stalk::packed_cylinder(1.0e-3, 6e-3, 0.12e-3, 0.0, 0.02, 5);
+    let lower: Vec<Sphere> = stalk::cut(&cyl, |x, _| 2.8e-3 + 0.15 * x);
+    let upper: Vec<Sphere> = cyl
+        .iter()
+        .filter(|p| p.c[2] > 3.2e-3 + 0.15 * p.c[0])
+        .copied()
+        .collect();
+    // The chip: 22 spheres of the lattice near the cut, moved 1.6 mm sideways to the min end.
+    let chip: Vec<Sphere> = cyl
+        .iter()
+        .filter(|p| p.c[2] > 2.9e-3 && p.c[2] < 3.1e-3)
+        .take(22)
+        .map(|p| Sphere {
+            c: [p.c[0] + 2.6e-3, p.c[1], p.c[2] - 2.9e-3],
+            r: p.r,
+        })
+        .collect();
+    let frags: Vec<Sphere> = (0..3)
+        .flat_map(|k| {
+            let z = 2.0e-3 + k as f64 * 1.0e-3;
+            [0.0, 0.24e-3].map(|dx| Sphere {
+                c: [-2.5e-3 + dx, 0.0, z],
+                r: 0.12e-3,
+            })
+        })
+        .collect();
+    let stray = Sphere {
+        c: [0.0, 0.0, 7.2e-3],
+        r: 0.12e-3,
+    };
+    let mut all: Vec<Sphere> = Vec::new();
+    let mut group: Vec<u8> = Vec::new(); // 0 lower, 1 upper, 2 chip, 3 fragment, 4 stray
+    for (g, set) in [(0u8, &lower), (1, &upper), (2, &chip), (3, &frags)] {
+        all.extend(set.iter().copied());
+        group.extend(std::iter::repeat_n(g, set.len()));
+    }
+    all.push(stray);
+    group.push(4);
+    assert_eq!(chip.len(), 22);
+    let mut t = String::from("#format x_y_z_r_attrs\n# x y z r id fixed\n");
+    for (i, p) in all.iter().enumerate() {
+        let fixed = (group[i] < 2 && (p.c[2] < 0.3e-3 || p.c[2] > 5.7e-3)) as u8;
+        let _ = writeln!(
+            t,
+            "{:.9e}\t{:.9e}\t{:.9e}\t{:.9e}\t{}\t{fixed}",
+            p.c[0],
+            p.c[1],
+            p.c[2],
+            p.r,
+            1000 + i
+        );
+    }
+    std::fs::write(d.path().join("sheared.txt"), t).unwrap();
+    // Intact bonds: touching pairs within one group (fragments pairwise), none across the cut.
+    let mut b = String::from("id1 id2\n");
+    for (i, j) in stalk::touching(&all, 0.1) {
+        if group[i] == group[j] && group[i] < 4 {
+            let _ = writeln!(b, "{} {}", 1000 + i, 1000 + j);
+        }
+    }
+    std::fs::write(d.path().join("bonds.txt"), b).unwrap();
+    for bonds in [true, false] {
+        let mut args = vec![
+            "render",
+            "sheared.txt",
+            "--base",
+            "both",
+            "--axis",
+            "z",
+            "--out",
+            "scores.csv",
+            "--appearance",
+            "plain",
+        ];
+        if bonds {
+            args.extend(["--bonds", "bonds.txt"]);
+        }
+        let (o, t) = run(d.path(), &args);
+        assert!(o.status.success(), "bonds {bonds}: {}", util::text(&o));
+        let t = t.unwrap();
+        assert_eq!(t.rows.len(), 2);
+        for (r, want) in [(0, lower.len()), (1, upper.len())] {
+            assert_eq!(t.get(r, "status"), Some("ok"), "{:?}", t.rows[r]);
+            assert_eq!(
+                t.get(r, "particles"),
+                Some(want.to_string().as_str()),
+                "bonds {bonds}, piece {:?}",
+                t.get(r, "piece")
+            );
+            let ra: f64 = t.get(r, "ra_c_um").unwrap().parse().unwrap();
+            assert!(ra.is_finite() && ra > 0.0);
+        }
+    }
+}

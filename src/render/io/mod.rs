@@ -10,6 +10,7 @@
 pub mod edem;
 pub mod lammps;
 pub mod lammps_local;
+pub mod pairs;
 mod text;
 pub mod units;
 pub mod vtk;
@@ -323,9 +324,19 @@ pub fn read_particles(path: &Path, opts: &ReadOptions) -> Result<Vec<Particles>>
 pub fn read_bonds(path: &Path, opts: &ReadOptions, particles: &Particles) -> Result<Vec<Bond>> {
     let text = read_text(path)?;
     let format = match opts.format {
-        Some(Format::LammpsLocal) | None => Format::detect(path, &text)?,
+        Some(Format::LammpsLocal) | None => match Format::detect(path, &text) {
+            Ok(f) => f,
+            // A plain whitespace table of id pairs has no signature of its own.
+            Err(_) if pairs::looks_like_pairs(&text) => {
+                return check_bond_ids(path, pairs::parse(path, &text)?, particles)
+            }
+            Err(e) => return Err(e),
+        },
         Some(f) => f,
     };
+    if format == Format::Edem && pairs::looks_like_pairs(&text) {
+        return check_bond_ids(path, pairs::parse(path, &text)?, particles);
+    }
     let bonds = match format {
         Format::LammpsLocal => {
             lammps_local::parse(path, &text, opts.bond_columns.as_ref(), particles.timestep)?
@@ -337,12 +348,17 @@ pub fn read_bonds(path: &Path, opts: &ReadOptions, particles: &Particles) -> Res
                 path,
                 None,
                 format!(
-                    "a bonds file must be a `dump local`, VTK or VTP file with lines, not {}",
+                    "a bonds file must be a `dump local`, VTK or VTP file with lines, or a plain table of id pairs (`id1 id2` per line), not {}",
                     f.name()
                 ),
             ))
         }
     };
+    check_bond_ids(path, bonds, particles)
+}
+
+/// Checks that every bond names particles of the snapshot.
+fn check_bond_ids(path: &Path, bonds: Vec<Bond>, particles: &Particles) -> Result<Vec<Bond>> {
     let idx = particles.index_of();
     for b in &bonds {
         for id in [b.a, b.b] {
