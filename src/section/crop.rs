@@ -313,11 +313,17 @@ fn segment_small(small: &Rgb, factor: u32, p: &CropParams) -> Result<Coarse> {
     let (m1, de) = delta_e_mask(&lab, cw, ch, bg);
     let opened = super::morph::dilate(&super::morph::erode(&m1, 1), 1);
     let stalk = super::morph::keep_stalk(&opened).map_err(|_| {
-        Error::Section(
-            "no stalk found: no region that differs from the plate reaches the bottom edge".into(),
-        )
+        bands(&opened).unwrap_or_else(|| {
+            Error::Section(
+                "no stalk found: no region that differs from the plate reaches the bottom edge"
+                    .into(),
+            )
+        })
     })?;
     let stalk = super::morph::fill_holes(&stalk);
+    if let Some(e) = bands(&opened) {
+        return Err(e);
+    }
     let area = stalk.as_raw().iter().filter(|v| **v != 0).count();
     let frac = area as f64 / (cw as f64 * ch as f64);
     if frac < p.min_area_frac {
@@ -427,6 +433,47 @@ fn segment_small(small: &Rgb, factor: u32, p: &CropParams) -> Result<Coarse> {
     })
 }
 
+/// A side view that breaks into horizontal bands: two or more regions of `mask` each at least
+/// half as wide as the widest region and stacked one above the other (their column spans
+/// overlap by half). A photographed stalk is one region (fragments, dust and scale bars are far
+/// narrower); a rendered uncut stalk whose particle layers leave gaps is several.
+fn bands(mask: &GrayImage) -> Option<Error> {
+    use imageproc::region_labelling::{connected_components, Connectivity};
+    let lab = connected_components(mask, Connectivity::Eight, Luma([0u8]));
+    let mut boxes: std::collections::HashMap<u32, (u32, u32, u32, u32)> = Default::default();
+    for (x, y, l) in lab.enumerate_pixels() {
+        let l = l.0[0];
+        if l == 0 {
+            continue;
+        }
+        let b = boxes.entry(l).or_insert((x, y, x, y));
+        b.0 = b.0.min(x);
+        b.1 = b.1.min(y);
+        b.2 = b.2.max(x);
+        b.3 = b.3.max(y);
+    }
+    let widest = boxes.values().map(|b| b.2 - b.0 + 1).max()?;
+    let mut wide: Vec<(u32, u32, u32, u32)> = boxes
+        .into_values()
+        .filter(|b| (b.2 - b.0 + 1) * 2 >= widest && widest >= 8)
+        .collect();
+    if wide.len() < 2 {
+        return None;
+    }
+    wide.sort_by_key(|b| b.1);
+    let stacked = wide.windows(2).all(|p| {
+        let ov = p[0].2.min(p[1].2) as i64 - p[0].0.max(p[1].0) as i64 + 1;
+        let wmin = (p[0].2 - p[0].0 + 1).min(p[1].2 - p[1].0 + 1) as i64;
+        p[1].1 > p[0].3 && ov * 2 >= wmin
+    });
+    stacked.then(|| {
+        Error::Section(format!(
+            "the stalk's side view breaks into {} horizontal bands with gaps between them (a rendered face with gaps between particle layers?): no single stalk to score",
+            wide.len()
+        ))
+    })
+}
+
 /// The automatic crop box (step 5 above) for a `width`×`height` image, at least `min_side` px
 /// in each direction where the image allows it.
 pub fn auto_box(
@@ -513,4 +560,26 @@ pub fn top_band_background(rgb: &Rgb) -> [f32; 3] {
         .map(|i| srgb_to_lab(rgb.r.data[i], rgb.g.data[i], rgb.b.data[i]))
         .collect();
     median_lab(&lab, |_| true).expect("non-empty")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stacked_bands_are_named_and_one_stalk_is_not() {
+        // Three 60-px-wide bands 10 rows tall with 4-row gaps (an uncut rendered stalk whose
+        // layers separate), against one stalk with a narrow fragment and a speck above it.
+        let banded = GrayImage::from_fn(100, 60, |x, y| {
+            Luma([if (20..80).contains(&x) && y % 14 < 10 { 255 } else { 0 }])
+        });
+        let e = bands(&banded).unwrap().to_string();
+        assert!(e.contains("breaks into 5 horizontal bands"), "{e}");
+        let one = GrayImage::from_fn(100, 60, |x, y| {
+            let stalk = (20..80).contains(&x) && y >= 30;
+            let frag = (40..50).contains(&x) && (10..16).contains(&y);
+            Luma([if stalk || frag || (x == 5 && y == 5) { 255 } else { 0 }])
+        });
+        assert!(bands(&one).is_none());
+    }
 }

@@ -1,6 +1,8 @@
 //! The section pipeline (design.md, "The method"): image → crop → Gaussian σ = 5 px → colour
 //! channel → Otsu segmentation → morphology → column scanline → [`Profile`](crate::profile::Profile)
-//! → roughness and failure modes. One file per stage; [`score`] runs them all.
+//! → roughness and failure modes, with the robustness stages of docs/scoring-qc.md (flat-field
+//! correction fitted to the plate, per-band threshold levels, hysteresis) and the quality checks
+//! ([`qc`]). One file per stage; [`score`] runs them all.
 
 pub mod blur;
 pub mod colour;

@@ -1,5 +1,7 @@
-//! The whole section pipeline, photo or rendered face alike: crop → Gaussian filter → colour
-//! conversion → segmentation → morphology → column scanline → roughness and failure modes.
+//! The whole section pipeline, photo or rendered face alike: crop (coarse pass, flat-field fit
+//! and retry) → flat-field correction → Gaussian filter → colour conversion → segmentation
+//! (Otsu, per-band levels) → morphology → column scanline (hysteresis, sub-pixel refinement) →
+//! roughness and failure modes → quality checks.
 
 use super::blur::{self, BlurParams};
 use super::colour::{self, Channel};

@@ -8,7 +8,8 @@
 //!   below it, measured per column on the blurred (and flat-field corrected) crop: below
 //!   `warn_contrast_de` warns `low contrast ΔE x`, below `fail_contrast_de` fails;
 //! * **plate** — the plate just above the face differs from the plate colour used for the
-//!   segmentation by more than `plate_shift_de` (a shadow or glare along the face):
+//!   segmentation by more than `plate_shift_de`, or from the plate a few dozen rows higher by
+//!   more than `plate_gradient_de` (a shadow or glare along the face):
 //!   `plate not uniform above the face`;
 //! * **jumps** — neighbouring valid columns whose heights differ by more than
 //!   max(`jump_min_px`, `jump_sigma` robust σ of the neighbour differences), not explained by an
@@ -43,6 +44,10 @@ pub struct QcParams {
     /// Largest ΔE76 between the plate just above the face and the segmentation's plate colour
     /// before a row warns (default 8).
     pub plate_shift_de: f64,
+    /// Largest ΔE76 between the plate just above the face and the plate 2(a + m) rows higher
+    /// (the refinement's windows, ≈ 40 px at σ = 5) before a row warns (default 3): a shadow
+    /// or glare along the face changes the plate's colour near it.
+    pub plate_gradient_de: f64,
     /// Smallest neighbour step counted as a jump, px (default 3).
     pub jump_min_px: f64,
     /// A jump also exceeds this many robust σ of the neighbour differences (default 10).
@@ -74,6 +79,7 @@ impl Default for QcParams {
             warn_contrast_de: 6.0,
             fail_contrast_de: 2.0,
             plate_shift_de: 8.0,
+            plate_gradient_de: 3.0,
             jump_min_px: 3.0,
             jump_sigma: 10.0,
             edge_margin_px: 1,
@@ -100,6 +106,7 @@ impl QcParams {
         pos("warn_contrast_de", self.warn_contrast_de)?;
         pos("fail_contrast_de", self.fail_contrast_de)?;
         pos("plate_shift_de", self.plate_shift_de)?;
+        pos("plate_gradient_de", self.plate_gradient_de)?;
         pos("jump_min_px", self.jump_min_px)?;
         pos("jump_sigma", self.jump_sigma)?;
         pos("outline_tol_px", self.outline_tol_px)?;
@@ -156,6 +163,8 @@ pub struct EdgeColours {
     pub contrast_de: Option<f64>,
     /// Median ΔE76 between the plate above the edge and the segmentation's plate colour.
     pub plate_shift_de: Option<f64>,
+    /// Median ΔE76 between the plate just above the edge and the plate 2(a + m) rows higher.
+    pub plate_gradient_de: Option<f64>,
 }
 
 fn median(v: &mut [f64]) -> Option<f64> {
@@ -186,7 +195,7 @@ pub fn edge_colours(
     let m = (sigma.ceil() as isize).max(3);
     let h = planes[0].height as isize;
     let lab = |c: [f32; 3]| srgb_to_lab(c[0], c[1], c[2]);
-    let (mut con, mut shift) = (Vec::new(), Vec::new());
+    let (mut con, mut shift, mut grad) = (Vec::new(), Vec::new(), Vec::new());
     for (x, (ht, ok)) in profile
         .heights_px
         .iter()
@@ -217,6 +226,12 @@ pub fn edge_colours(
         };
         let (lb, lf) = (lab(b), lab(f));
         con.push(de(lb, lf));
+        let up = 2 * (a + m);
+        if t - a - m - up >= 0 {
+            if let Some(far) = mean(t - a - m - up, t - a - up) {
+                grad.push(de(lb, lab(far)));
+            }
+        }
         if let Some(bg) = bg_lab {
             shift.push(de(lb, bg));
         }
@@ -224,6 +239,7 @@ pub fn edge_colours(
     EdgeColours {
         contrast_de: median(&mut con),
         plate_shift_de: median(&mut shift),
+        plate_gradient_de: median(&mut grad),
     }
 }
 
@@ -289,11 +305,17 @@ pub fn check(i: &QcInput, p: &QcParams) -> Qc {
         Some(c) if c < p.warn_contrast_de => q.warnings.push(format!("low contrast ΔE {c:.1}")),
         _ => {}
     }
-    if let Some(s) = i.colours.plate_shift_de {
-        if s > p.plate_shift_de {
-            q.warnings
-                .push(format!("plate not uniform above the face (ΔE {s:.1})"));
-        }
+    let shift = i.colours.plate_shift_de.filter(|s| *s > p.plate_shift_de);
+    let grad = i
+        .colours
+        .plate_gradient_de
+        .filter(|g| *g > p.plate_gradient_de);
+    if shift.is_some() || grad.is_some() {
+        q.warnings.push(format!(
+            "plate not uniform above the face (ΔE {:.1} from the plate colour, {:.1} across the rows above)",
+            i.colours.plate_shift_de.unwrap_or(0.0),
+            i.colours.plate_gradient_de.unwrap_or(0.0)
+        ));
     }
     // Face touching the crop's top or bottom.
     let h = i.size.1 as f64;
@@ -414,6 +436,7 @@ mod tests {
             colours: EdgeColours {
                 contrast_de: Some(40.0),
                 plate_shift_de: Some(1.0),
+                plate_gradient_de: Some(0.5),
             },
             defects: d,
             sigma_px: 1.0,

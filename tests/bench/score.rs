@@ -331,15 +331,19 @@ fn image_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-const CF_STAGES: [&str; 8] = [
+const CF_STAGES: [&str; 12] = [
     "load",
     "coarse",
+    "flat-field",
     "blur",
     "colour",
     "segment",
+    "band levels",
     "morph",
     "scanline",
+    "hysteresis",
     "roughness",
+    "qc",
 ];
 
 /// CPU time of the calling thread, s (the machine is shared: wall time per stage would count the
@@ -374,7 +378,7 @@ impl Stamp {
 /// Per-stage seconds of cutface's pipeline, and two parts of the coarse pass timed on their own.
 struct CfStages {
     /// [wall, CPU] seconds per stage ([`CF_STAGES`]).
-    total: [[f64; 2]; 8],
+    total: [[f64; 2]; 12],
     /// The coarse pass's box downsample and its L*a*b* conversion, [wall, CPU] s (timed
     /// separately).
     coarse_parts: [[f64; 2]; 2],
@@ -394,7 +398,7 @@ fn cutface_stages(files: &[PathBuf]) -> CfStages {
     pool.install(|| {
         let p = Params::default();
         let mut st = CfStages {
-            total: [[0.0; 2]; 8],
+            total: [[0.0; 2]; 12],
             coarse_parts: [[0.0; 2]; 2],
             load_by_ext: BTreeMap::new(),
             drift: 0.0,
@@ -414,7 +418,9 @@ fn cutface_stages(files: &[PathBuf]) -> CfStages {
             let pix = Pixels::new(img);
             let (w, h) = (pix.width(), pix.height());
             let r = blur::radius(p.blur.sigma_px) as u32;
-            let c = crop::coarse(&pix, &p.crop_params).expect("coarse");
+            // The coarse pass includes its flat-field fit and, when the gain is significant, the
+            // retry on the corrected frame.
+            let c = crop::coarse_with(&pix, &p.crop_params, &p.flat_field).expect("coarse");
             let cbox = crop::auto_box(&c, w, h, &p.crop_params, 2 * r + 2).expect("crop");
             lap(1, &mut clock);
             let ext = CropBox {
@@ -425,34 +431,83 @@ fn cutface_stages(files: &[PathBuf]) -> CfStages {
             };
             let (ox, oy) = ((cbox.x0 - ext.x0) as usize, (cbox.y0 - ext.y0) as usize);
             let (cw, ch) = (cbox.width() as usize, cbox.height() as usize);
-            let rgb = pix.extract(ext);
+            let mut rgb = pix.extract(ext);
+            if let Some(g) = &c.gain {
+                g.apply(&mut rgb, ext.x0, ext.y0, 1);
+            }
+            lap(2, &mut clock);
             let bl = |q: &Plane| blur::gaussian_blur(q, &p.blur).sub(ox, oy, cw, ch);
             let b = Rgb {
                 r: bl(&rgb.r),
                 g: bl(&rgb.g),
                 b: bl(&rgb.b),
             };
-            lap(2, &mut clock);
+            lap(3, &mut clock);
             let bg = crop::sample_background(&b, cbox, &c).unwrap_or(c.bg_lab);
             let chan = colour::convert(&b, p.channel, bg);
             let q = colour::quantise(&chan);
-            lap(3, &mut clock);
+            lap(4, &mut clock);
             let pol = segment::resolve_polarity(&q, p.segment.polarity);
             let level = match p.segment.level {
                 Level::Otsu => segment::otsu_level(&q),
                 Level::Fixed(v) => v,
             };
-            let mask = segment::threshold(&q, level, pol);
-            lap(4, &mut clock);
-            let mask = morph::enhance(&mask, &p.morph).expect("morph");
             lap(5, &mut clock);
-            let mut prof = scanline::scan(&mask, cbox, h, None);
-            scanline::refine(&mut prof, &[&b.r, &b.g, &b.b], cbox, h, p.blur.sigma_px);
+            let levels = segment::column_levels(&q, level, &p.segment);
+            let mask = segment::threshold_columns(&q, &levels, pol);
             lap(6, &mut clock);
+            let mask = morph::enhance(&mask, &p.morph).expect("morph");
+            lap(7, &mut clock);
+            let mut prof = scanline::scan(&mask, cbox, h, None);
+            let t_scan = Stamp::now();
+            if let Some(plate) = segment::plate_level(&q, &mask) {
+                scanline::extend_up(
+                    &mut prof,
+                    &q,
+                    plate,
+                    &levels,
+                    p.segment.hysteresis,
+                    p.segment.hysteresis_max_px,
+                    cbox,
+                    h,
+                );
+            }
+            let dh = t_scan.since();
+            scanline::refine(&mut prof, &[&b.r, &b.g, &b.b], cbox, h, p.blur.sigma_px);
+            lap(8, &mut clock);
+            // The hysteresis is timed inside the scanline stage and moved to its own line.
+            for k in 0..2 {
+                st.total[8][k] -= dh[k];
+                st.total[9][k] += dh[k];
+            }
             let rough = cutface::roughness::evaluate(&prof, &p.roughness).expect("roughness");
             let outline = c.outline(w);
-            let _ = defects::classify(&prof, &rough, Some(&outline), w as usize, &p.defects);
-            lap(7, &mut clock);
+            let dfx = defects::classify(&prof, &rough, Some(&outline), w as usize, &p.defects);
+            lap(10, &mut clock);
+            let colours = section::qc::edge_colours(
+                &prof,
+                &[&b.r, &b.g, &b.b],
+                cbox,
+                h,
+                p.blur.sigma_px,
+                Some(bg),
+            );
+            let _ = section::qc::check(
+                &section::qc::QcInput {
+                    profile: &prof,
+                    crop: cbox,
+                    size: (w, h),
+                    outline: Some(&outline),
+                    coarse_factor: c.factor,
+                    stalk_width_px: Some(((c.extent.1 - c.extent.0) * c.factor) as f64),
+                    um_per_px: None,
+                    colours,
+                    defects: &dfx,
+                    sigma_px: p.blur.sigma_px,
+                },
+                &p.qc,
+            );
+            lap(11, &mut clock);
             // Two parts of the coarse pass on their own.
             let s0 = Stamp::now();
             let small = pix.downsample(c.factor);
