@@ -7,9 +7,9 @@
 //! calibration; failed rows have only `status = failed` and a one-line `error` (a row failed by
 //! a quality check also keeps its `qc` and `qc_contrast`).
 
+use crate::profile::Profile;
 use crate::roughness::Roughness;
 use crate::section::{Channel, CropBox, Defects, Polarity, Qc, SectionScore};
-use crate::profile::Profile;
 use crate::table::{fmt_f64, fmt_opt, Table};
 
 /// Columns of a profile export ([`profile_table`]).
@@ -305,11 +305,11 @@ impl ScoreRow {
     pub fn failure(&self) -> Option<String> {
         match &self.outcome {
             Err(e) => Some(e.clone()),
-            Ok(s) => s
-                .qc
-                .failure
-                .as_ref()
-                .map(|f| format!("{}: qc failed: {f}", self.path)),
+            Ok(s) => {
+                s.qc.failure
+                    .as_ref()
+                    .map(|f| format!("{}: qc failed: {f}", self.path))
+            }
         }
     }
 }

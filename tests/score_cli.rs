@@ -499,8 +499,23 @@ fn broad_family_profiles_qc_columns_and_compare_exclude_qc() {
     let o = run_in(
         d.path(),
         &[
-            "synth", "--out", "set", "--n", "20", "--seed", "31", "--family", "broad",
-            "--width", "800", "--height", "600", "--um-per-px", "10", "--format", "jpg",
+            "synth",
+            "--out",
+            "set",
+            "--n",
+            "20",
+            "--seed",
+            "31",
+            "--family",
+            "broad",
+            "--width",
+            "800",
+            "--height",
+            "600",
+            "--um-per-px",
+            "10",
+            "--format",
+            "jpg",
         ],
     );
     assert!(o.status.success(), "{}", text(&o));
@@ -510,9 +525,20 @@ fn broad_family_profiles_qc_columns_and_compare_exclude_qc() {
     let o = run_in(
         d.path(),
         &[
-            "score", "--manifest", "set/manifest.csv", "--out", "scores.csv", "--json",
-            "scores.json", "--json-profiles", "--profiles", "prof", "--overlays", "ov",
-            "--allow-failures", "--quiet",
+            "score",
+            "--manifest",
+            "set/manifest.csv",
+            "--out",
+            "scores.csv",
+            "--json",
+            "scores.json",
+            "--json-profiles",
+            "--profiles",
+            "prof",
+            "--overlays",
+            "ov",
+            "--allow-failures",
+            "--quiet",
         ],
     );
     assert!(o.status.success(), "{}", text(&o));
@@ -542,7 +568,10 @@ fn broad_family_profiles_qc_columns_and_compare_exclude_qc() {
         let a = h.iter().sum::<f64>() / h.len() as f64;
         let ra = h.iter().map(|v| (v - a).abs()).sum::<f64>() / h.len() as f64;
         let want = num(&t, i, "ra_c_px");
-        assert!((ra - want).abs() <= 1e-4 * want.max(1.0), "{sample}: {ra} vs {want}");
+        assert!(
+            (ra - want).abs() <= 1e-4 * want.max(1.0),
+            "{sample}: {ra} vs {want}"
+        );
         assert!((num(&p, 0, "mean_px") - a).abs() < 1e-3);
         assert_eq!(h.len() as f64, num(&t, i, "valid_columns"));
         // µm columns follow the calibration of the manifest (10 µm/px × the family's scale).
@@ -560,9 +589,19 @@ fn broad_family_profiles_qc_columns_and_compare_exclude_qc() {
     assert!(flagged >= 2, "the small images at least");
     for (flag, note) in [
         (None, "included; --exclude-qc leaves them out"),
-        (Some("--exclude-qc"), "left out of every metric (--exclude-qc)"),
+        (
+            Some("--exclude-qc"),
+            "left out of every metric (--exclude-qc)",
+        ),
     ] {
-        let mut args = vec!["compare", "scores.csv", "--by", "group", "--resamples", "200"];
+        let mut args = vec![
+            "compare",
+            "scores.csv",
+            "--by",
+            "group",
+            "--resamples",
+            "1000",
+        ];
         args.extend(flag);
         let o = run_in(d.path(), &args);
         assert!(o.status.success(), "{}", text(&o));

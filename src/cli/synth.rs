@@ -156,7 +156,10 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
                     .as_ref()
                     .map(|d| d.condition.name().to_string())
                     .unwrap_or_default(),
-                drawn.as_ref().map(|d| fmt_f64(d.plate_de)).unwrap_or_default(),
+                drawn
+                    .as_ref()
+                    .map(|d| fmt_f64(d.plate_de))
+                    .unwrap_or_default(),
                 fmt_f64(t.um_per_px),
                 fmt_f64(t.ra_c_px),
                 fmt_f64(t.ra_c_um),

@@ -128,9 +128,9 @@ pub struct FragmentParams {
     pub clamp_depth: f64,
     /// Keep or drop loose particles. Default [`Loose::Keep`].
     pub loose: Loose,
-    /// Smallest retained piece, as a fraction of the snapshot's particles: a smaller one is a
-    /// chip or a lone particle, not a stalk (a stalk cut in two leaves pieces of tens of per
-    /// cent each), and its row fails (dimensionless). Default 0.05.
+    /// Smallest retained piece, as a fraction of the snapshot's particles: a smaller fragment at
+    /// an end is a chip or a lone particle, not part of the held stalk, and a piece that small
+    /// fails its row (dimensionless). Default 0.01.
     pub min_piece_frac: f64,
 }
 
@@ -140,7 +140,7 @@ impl Default for FragmentParams {
             gap_tolerance: 0.1,
             clamp_depth: 1.0,
             loose: Loose::Keep,
-            min_piece_frac: 0.05,
+            min_piece_frac: 0.01,
         }
     }
 }
@@ -300,16 +300,28 @@ pub fn retained(p: &Particles, axis: Axis, end: End, params: &FragmentParams) ->
             Connectivity::Proximity
         }
     };
-    // The piece held at each end is the largest fragment reaching the end region; chips and
-    // fragments that also touch it are not part of the face.
+    // The piece held at each end: the fragments reaching the end region that are not smaller
+    // than `min_piece_frac` of the snapshot (else the largest one) — chips and lone particles
+    // that also reach it are not part of the face.
     let mut size = vec![0usize; n];
     for i in 0..n {
         let r = g.find(i);
         size[r] += 1;
     }
+    let min = ((params.min_piece_frac * n as f64).ceil() as usize).max(1);
     let largest = |g: &mut Dsu, v: &[usize]| -> std::collections::HashSet<usize> {
-        let r = v.iter().map(|&i| g.find(i)).max_by_key(|&r| (size[r], usize::MAX - r));
-        r.into_iter().collect()
+        let roots: std::collections::HashSet<usize> = v.iter().map(|&i| g.find(i)).collect();
+        let big: std::collections::HashSet<usize> =
+            roots.iter().copied().filter(|&r| size[r] >= min).collect();
+        if big.is_empty() {
+            roots
+                .into_iter()
+                .max_by_key(|&r| (size[r], usize::MAX - r))
+                .into_iter()
+                .collect()
+        } else {
+            big
+        }
     };
     let base = largest(&mut g, &clamped(p, axis, end, params.clamp_depth));
     let other = largest(&mut g, &clamped(p, axis, end.other(), params.clamp_depth));

@@ -571,14 +571,22 @@ mod tests {
         // Three 60-px-wide bands 10 rows tall with 4-row gaps (an uncut rendered stalk whose
         // layers separate), against one stalk with a narrow fragment and a speck above it.
         let banded = GrayImage::from_fn(100, 60, |x, y| {
-            Luma([if (20..80).contains(&x) && y % 14 < 10 { 255 } else { 0 }])
+            Luma([if (20..80).contains(&x) && y % 14 < 10 {
+                255
+            } else {
+                0
+            }])
         });
         let e = bands(&banded).unwrap().to_string();
         assert!(e.contains("breaks into 5 horizontal bands"), "{e}");
         let one = GrayImage::from_fn(100, 60, |x, y| {
             let stalk = (20..80).contains(&x) && y >= 30;
             let frag = (40..50).contains(&x) && (10..16).contains(&y);
-            Luma([if stalk || frag || (x == 5 && y == 5) { 255 } else { 0 }])
+            Luma([if stalk || frag || (x == 5 && y == 5) {
+                255
+            } else {
+                0
+            }])
         });
         assert!(bands(&one).is_none());
     }

@@ -132,10 +132,7 @@ impl Gain {
             })
             .collect();
         let us: Vec<f64> = (0..w)
-            .map(|i| {
-                self.uv(x0 as f64 + (i as u32 * step) as f64 + half, 0.0)
-                    .0
-            })
+            .map(|i| self.uv(x0 as f64 + (i as u32 * step) as f64 + half, 0.0).0)
             .collect();
         let fix = |p: &mut Plane| {
             p.data.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
@@ -286,7 +283,10 @@ mod tests {
         // not plate). The fit must recover the gain to 1e-6 and the correction flatten the plate.
         let (w, h) = (60usize, 40usize);
         let g = |x: f64, y: f64| {
-            let (u, v) = (2.0 * (x + 0.5) / w as f64 - 1.0, 2.0 * (y + 0.5) / h as f64 - 1.0);
+            let (u, v) = (
+                2.0 * (x + 0.5) / w as f64 - 1.0,
+                2.0 * (y + 0.5) / h as f64 - 1.0,
+            );
             (1.0 + 0.4 * u) * (1.0 - 0.2 * (u * u + v * v))
         };
         let stalk = |x: usize, y: usize| y > h / 4 && x > w / 3 && x < 2 * w / 3;
@@ -331,7 +331,14 @@ mod tests {
             g: pl.clone(),
             b: pl,
         };
-        let g = fit(&rgb, &[true; 1200], 2, (80, 60), &FlatFieldParams::default()).unwrap();
+        let g = fit(
+            &rgb,
+            &[true; 1200],
+            2,
+            (80, 60),
+            &FlatFieldParams::default(),
+        )
+        .unwrap();
         assert!(g.ramp < 1e-9, "{}", g.ramp);
         assert!(!g.significant(&FlatFieldParams::default()));
     }

@@ -8,9 +8,9 @@ use super::colour::{self, Channel};
 use super::crop::{self, Coarse, CropMode, CropParams};
 use super::defects::{self, DefectParams, Defects};
 use super::flatfield::FlatFieldParams;
-use super::qc::{self, Qc, QcParams};
 use super::morph::{self, MorphParams};
 use super::plane::{CropBox, Pixels};
+use super::qc::{self, Qc, QcParams};
 use super::scanline::{self, Edge};
 use super::segment::{self, Level, Polarity, SegmentParams};
 use crate::error::{Error, Result};
@@ -173,9 +173,7 @@ pub fn score(img: &DynamicImage, params: &Params, um_per_px: Option<f64>) -> Res
             &params.crop_params,
             &params.flat_field,
         )?),
-        CropMode::Fixed(_) => {
-            crop::coarse_with(&pix, &params.crop_params, &params.flat_field).ok()
-        }
+        CropMode::Fixed(_) => crop::coarse_with(&pix, &params.crop_params, &params.flat_field).ok(),
     };
     let cbox = match params.crop {
         CropMode::Auto => crop::auto_box(
@@ -244,9 +242,14 @@ pub fn score(img: &DynamicImage, params: &Params, um_per_px: Option<f64>) -> Res
     // 4. Segmentation.
     let polarity = segment::resolve_polarity(&q, params.segment.polarity);
     let (level, levels) = match params.segment.level {
-        Level::Otsu => {
+        // `--edge pixel` is the study's scanline: one global level, no hysteresis.
+        Level::Otsu if params.edge == Edge::Subpixel => {
             let t = segment::otsu_level(&q);
             (t, segment::column_levels(&q, t, &params.segment))
+        }
+        Level::Otsu => {
+            let t = segment::otsu_level(&q);
+            (t, vec![t; q.width() as usize])
         }
         Level::Fixed(t) => (t, vec![t; q.width() as usize]),
     };
@@ -259,7 +262,8 @@ pub fn score(img: &DynamicImage, params: &Params, um_per_px: Option<f64>) -> Res
 
     // 6. Scanline.
     let mut profile = scanline::scan(&mask, cbox, h, um_per_px);
-    let extended = match segment::plate_level(&q, &mask) {
+    let plate = segment::plate_level(&q, &mask).filter(|_| params.edge == Edge::Subpixel);
+    let extended = match plate {
         Some(plate) => scanline::extend_up(
             &mut profile,
             &q,

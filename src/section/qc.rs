@@ -111,7 +111,8 @@ impl QcParams {
         pos("jump_sigma", self.jump_sigma)?;
         pos("outline_tol_px", self.outline_tol_px)?;
         pos("min_face_sigmas", self.min_face_sigmas)?;
-        if !(0.0..=1.0).contains(&self.fail_touch_frac) || !(0.0..=1.0).contains(&self.min_valid_frac)
+        if !(0.0..=1.0).contains(&self.fail_touch_frac)
+            || !(0.0..=1.0).contains(&self.min_valid_frac)
         {
             return Err(Error::param("qc", "fractions must lie in [0, 1]"));
         }
@@ -288,10 +289,7 @@ pub fn check(i: &QcInput, p: &QcParams) -> Qc {
     if valid < p.min_valid_columns {
         fail(
             &mut q,
-            format!(
-                "too few valid columns ({valid} < {})",
-                p.min_valid_columns
-            ),
+            format!("too few valid columns ({valid} < {})", p.min_valid_columns),
         );
     } else if (valid as f64) < p.min_valid_frac * n as f64 {
         q.warnings
@@ -408,7 +406,7 @@ pub fn check(i: &QcInput, p: &QcParams) -> Qc {
 }
 
 fn fmt_mm(mm: f64) -> String {
-    if mm >= 0.1 && mm < 10_000.0 {
+    if (0.1..10_000.0).contains(&mm) {
         format!("{mm:.1}")
     } else {
         format!("{mm:.2e}")
@@ -448,7 +446,9 @@ mod tests {
         // A smooth face at rows 60 ± 2 (heights 140 ± 2 in a 200-row image), 300 px × 5 µm =
         // 1.5 mm stalk: every check passes.
         let d = Defects::default();
-        let hs: Vec<f64> = (0..200).map(|i| 140.0 + 2.0 * (i as f64 / 20.0).sin()).collect();
+        let hs: Vec<f64> = (0..200)
+            .map(|i| 140.0 + 2.0 * (i as f64 / 20.0).sin())
+            .collect();
         let p = Profile::from_heights(10, hs.clone(), Some(5.0));
         let q = check(&input(&p, &d), &QcParams::default());
         assert!(q.is_ok(), "{q:?}");
@@ -457,12 +457,18 @@ mod tests {
         let mut i = input(&p, &d);
         i.um_per_px = Some(0.005);
         let q = check(&i, &QcParams::default());
-        assert!(q.label().contains("calibration implausible"), "{}", q.label());
+        assert!(
+            q.label().contains("calibration implausible"),
+            "{}",
+            q.label()
+        );
         assert!(q.failure.is_none());
         // Low contrast warns, none fails.
         i.um_per_px = Some(5.0);
         i.colours.contrast_de = Some(4.0);
-        assert!(check(&i, &QcParams::default()).label().contains("low contrast ΔE 4.0"));
+        assert!(check(&i, &QcParams::default())
+            .label()
+            .contains("low contrast ΔE 4.0"));
         i.colours.contrast_de = Some(1.0);
         assert!(check(&i, &QcParams::default()).failure.is_some());
         // A 10 px step half-way: a jump.
@@ -472,12 +478,19 @@ mod tests {
         }
         let p2 = Profile::from_heights(10, hs2, Some(5.0));
         let q = check(&input(&p2, &d), &QcParams::default());
-        assert!(q.label().contains("profile jumps (1 steps"), "{}", q.label());
+        assert!(
+            q.label().contains("profile jumps (1 steps"),
+            "{}",
+            q.label()
+        );
         // Face at the crop's top row (row 20 = height 180) in every column: fails.
         let p3 = Profile::from_heights(10, vec![180.0; 200], Some(5.0));
         let q = check(&input(&p3, &d), &QcParams::default());
         assert!(
-            q.failure.as_deref().unwrap().contains("crop's top in 200 columns"),
+            q.failure
+                .as_deref()
+                .unwrap()
+                .contains("crop's top in 200 columns"),
             "{q:?}"
         );
     }

@@ -62,7 +62,7 @@ pub struct SegmentParams {
     /// Stalk polarity (default auto).
     pub polarity: Polarity,
     /// Width of the column bands that get their own Otsu level, px (default 256; 0 = one global
-    /// level). A band keeps its own level only where its histogram is clearly two-class
+    /// level; not used with `Edge::Pixel`, the study's scanline). A band keeps its own level only where its histogram is clearly two-class
     /// (between-class variance ≥ `band_separation` of the total, each class ≥ 5 % of its
     /// pixels); levels are interpolated linearly between band centres.
     pub band_px: u32,
@@ -71,7 +71,7 @@ pub struct SegmentParams {
     pub band_separation: f64,
     /// Hysteresis: a column's foreground is extended upward through pixels that lie at least
     /// this fraction of the way from the plate's level to the threshold (dimensionless, default
-    /// 0.5; 1 = no extension) — so a paler band of translucent tissue just under the face stays
+    /// 0.5; 1 = no extension; not used with `Edge::Pixel`) — so a paler band of translucent tissue just under the face stays
     /// part of the stalk.
     pub hysteresis: f64,
     /// Longest upward extension per column, px (default 64).
@@ -114,7 +114,11 @@ pub fn otsu_hist(hist: &[u64; 256]) -> (u8, f64) {
     if n == 0 {
         return (0, 0.0);
     }
-    let total: f64 = hist.iter().enumerate().map(|(i, c)| i as f64 * *c as f64).sum();
+    let total: f64 = hist
+        .iter()
+        .enumerate()
+        .map(|(i, c)| i as f64 * *c as f64)
+        .sum();
     let mean = total / n as f64;
     let var: f64 = hist
         .iter()

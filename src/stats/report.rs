@@ -204,7 +204,6 @@ impl CompareReport {
                 }
                 if let Some(info) = self.groups.iter().find(|i| i.name == g.group) {
                     row.push(("failed", info.failed.to_string()));
-                    row.push(("flagged_qc", info.flagged.to_string()));
                 }
                 t.push_named(&row);
             }

@@ -222,7 +222,12 @@ mod tests {
             }
             // The roughness is the group's in µm whatever the image scale.
             let ra_um = p.ra_px * p.um_per_px;
-            assert!(ra_um == 30.15 || ra_um == 13.9 || (ra_um - 30.15).abs() < 1e-9 || (ra_um - 13.9).abs() < 1e-9);
+            assert!(
+                ra_um == 30.15
+                    || ra_um == 13.9
+                    || (ra_um - 30.15).abs() < 1e-9
+                    || (ra_um - 13.9).abs() < 1e-9
+            );
         }
         // 10 conditions × 2 groups, the plate alternating (low-contrast plates are drawn by ΔE).
         assert!(seen.len() >= 38, "{}", seen.len());

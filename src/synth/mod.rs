@@ -8,8 +8,8 @@ pub mod generate;
 pub mod optics;
 pub mod write;
 
-pub use family::{broad_params, Condition, CONDITIONS};
-pub use optics::Optics;
 pub use appearance::{render, Appearance, Coverage, Mark, Plate};
+pub use family::{broad_params, Condition, CONDITIONS};
 pub use generate::{generate, DefectPlan, PlateChoice, Section, SynthParams, TrueDefects, Truth};
+pub use optics::Optics;
 pub use write::{encode, write_section, Format};

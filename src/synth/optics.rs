@@ -142,7 +142,9 @@ pub fn plate_at_delta_e(tissue: [f32; 3], de: f64, rng: &mut ChaCha8Rng) -> ([f3
             rng.gen_range(-0.3f32..0.3),
             rng.gen_range(-1.0f32..0.2),
         ];
-        let n = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt().max(1e-3);
+        let n = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2])
+            .sqrt()
+            .max(1e-3);
         let lab = [
             t[0] + de as f32 * dir[0] / n,
             t[1] + de as f32 * dir[1] / n,
@@ -326,7 +328,8 @@ pub fn render(
             let e = (1.0 - o.ramp * (s + 0.5)) * (1.0 - o.vignetting * (fx * fx + fy * fy) * 2.0);
             for k in 0..3 {
                 let v = planes[k].data[y * wu + x] as f64 * e;
-                let sd = ((o.read_noise / 255.0).powi(2) + o.shot_noise / 255.0 * v.max(0.0)).sqrt();
+                let sd =
+                    ((o.read_noise / 255.0).powi(2) + o.shot_noise / 255.0 * v.max(0.0)).sqrt();
                 let n: f64 = normal.sample(&mut r);
                 row[3 * x + k] = (to_srgb((v + sd * n) as f32) + 0.5).clamp(0.0, 255.0) as u8;
             }
@@ -342,7 +345,11 @@ mod tests {
     #[test]
     fn lab_round_trip_and_plate_at_a_given_contrast() {
         // srgb → Lab → srgb returns the colour (to 0.05 grey level).
-        for c in [[205.0, 222.0, 172.0], [30.0, 30.0, 33.0], [214.0, 214.0, 218.0]] {
+        for c in [
+            [205.0, 222.0, 172.0],
+            [30.0, 30.0, 33.0],
+            [214.0, 214.0, 218.0],
+        ] {
             let l = srgb_to_lab(c[0], c[1], c[2]);
             let b = lab_to_srgb(l);
             for k in 0..3 {
@@ -360,7 +367,9 @@ mod tests {
     fn even_light_reproduces_the_colours() {
         // No noise, no defocus, no streaks: a pixel deep in the plate and one deep in the
         // tissue come back as the given sRGB colours (±1 grey level of quantisation).
-        let cov = Coverage::from_fn(64, 48, |_, y| image::Luma([if y >= 24 { 1.0 } else { 0.0 }]));
+        let cov = Coverage::from_fn(64, 48, |_, y| {
+            image::Luma([if y >= 24 { 1.0 } else { 0.0 }])
+        });
         let top = vec![Some(24.0); 64];
         let o = Optics {
             streak_amp: 0.0,

@@ -75,7 +75,13 @@ fn main() {
             }
             let (failed, qc, err, measured, truth) =
                 match section::score(&img, &p, Some(sp.um_per_px)) {
-                    Err(e) => (Some(e.to_string()), String::new(), f64::NAN, f64::NAN, f64::NAN),
+                    Err(e) => (
+                        Some(e.to_string()),
+                        String::new(),
+                        f64::NAN,
+                        f64::NAN,
+                        f64::NAN,
+                    ),
                     Ok(sc) => {
                         let t = s
                             .truth
@@ -119,7 +125,14 @@ fn main() {
     );
     println!(
         "{:<13} {:>4} {:>6} {:>7} {:>9} {:>11} {:>12} {:>13}",
-        "condition", "n", "failed", "flagged", "within5%", "ok-within5%", "worst ok err", "ok & >10% off"
+        "condition",
+        "n",
+        "failed",
+        "flagged",
+        "within5%",
+        "ok-within5%",
+        "worst ok err",
+        "ok & >10% off"
     );
     let mut all_bad = 0;
     let mut all_unflagged_out = 0;
@@ -136,8 +149,14 @@ fn main() {
         let ok: Vec<&&&Row> = scored.iter().filter(|r| r.qc == "ok").collect();
         let ok_within = ok.iter().filter(|r| r.err.abs() <= 0.05).count();
         let worst = ok.iter().map(|r| r.err.abs()).fold(0.0, f64::max);
-        let bad = ok.iter().filter(|r| !(r.err.abs() <= 0.10)).count();
-        let unflagged_out = ok.iter().filter(|r| !(r.err.abs() <= 0.05)).count();
+        let bad = ok
+            .iter()
+            .filter(|r| r.err.is_nan() || r.err.abs() > 0.10)
+            .count();
+        let unflagged_out = ok
+            .iter()
+            .filter(|r| r.err.is_nan() || r.err.abs() > 0.05)
+            .count();
         if name != "all" {
             all_bad += bad;
             all_unflagged_out += unflagged_out;
@@ -159,7 +178,10 @@ fn main() {
     );
     for g in ["A", "B"] {
         for (label, pick) in [
-            ("qc = ok", Box::new(|r: &Row| r.qc == "ok") as Box<dyn Fn(&Row) -> bool>),
+            (
+                "qc = ok",
+                Box::new(|r: &Row| r.qc == "ok") as Box<dyn Fn(&Row) -> bool>,
+            ),
             ("not failed", Box::new(|r: &Row| r.failed.is_none())),
         ] {
             let sel: Vec<&Row> = rows

@@ -403,6 +403,7 @@ fn cutface_stages(files: &[PathBuf]) -> CfStages {
             load_by_ext: BTreeMap::new(),
             drift: 0.0,
         };
+        let mut hyst = [0.0f64; 2];
         for f in files {
             let mut clock = Stamp::now();
             let mut lap = |i: usize, clock: &mut Stamp| {
@@ -475,10 +476,10 @@ fn cutface_stages(files: &[PathBuf]) -> CfStages {
             let dh = t_scan.since();
             scanline::refine(&mut prof, &[&b.r, &b.g, &b.b], cbox, h, p.blur.sigma_px);
             lap(8, &mut clock);
-            // The hysteresis is timed inside the scanline stage and moved to its own line.
+            // The hysteresis is timed inside the scanline stage and moved to its own line
+            // after the loop.
             for k in 0..2 {
-                st.total[8][k] -= dh[k];
-                st.total[9][k] += dh[k];
+                hyst[k] += dh[k];
             }
             let rough = cutface::roughness::evaluate(&prof, &p.roughness).expect("roughness");
             let outline = c.outline(w);
@@ -533,6 +534,10 @@ fn cutface_stages(files: &[PathBuf]) -> CfStages {
             st.drift = st
                 .drift
                 .max((whole.roughness.ra_c_px - rough.ra_c_px).abs());
+        }
+        for k in 0..2 {
+            st.total[8][k] -= hyst[k];
+            st.total[9][k] += hyst[k];
         }
         st
     })

@@ -51,7 +51,9 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<Bond>> {
                 return Err(Error::parse(
                     path,
                     Some(i + 1),
-                    format!("`{l}` is not two particle ids (a plain bond table has `id1 id2` per line)"),
+                    format!(
+                        "`{l}` is not two particle ids (a plain bond table has `id1 id2` per line)"
+                    ),
                 ))
             }
         }
@@ -77,6 +79,9 @@ mod tests {
         assert!(looks_like_pairs("0\t1\n"));
         assert!(!looks_like_pairs("ID,X,Y\n1,2,3\n"));
         let e = parse(p, "0 1\n1 x\n").unwrap_err().to_string();
-        assert!(e.contains("b.txt:2") && e.contains("not two particle ids"), "{e}");
+        assert!(
+            e.contains("b.txt:2") && e.contains("not two particle ids"),
+            "{e}"
+        );
     }
 }
