@@ -466,7 +466,9 @@ fn output_does_not_depend_on_the_thread_count() {
 fn sheared_yade_stalk_with_a_plain_bond_table_scores_both_halves() {
     use std::fmt::Write as _;
     let d = tempfile::tempdir().unwrap();
-    let cyl = stalk::packed_cylinder(1.0e-3, 6e-3, 0.12e-3, 0.0, 0.02, 5);
+    // 9 mm long (about 2 700 spheres), so the 22-sphere chip is under 1 % of the snapshot, as
+    // in the Yade file (22 of about 4 400).
+    let cyl = stalk::packed_cylinder(1.0e-3, 9e-3, 0.12e-3, 0.0, 0.02, 5);
     let lower: Vec<Sphere> = stalk::cut(&cyl, |x, _| 2.8e-3 + 0.15 * x);
     let upper: Vec<Sphere> = cyl
         .iter()
@@ -493,7 +495,7 @@ fn sheared_yade_stalk_with_a_plain_bond_table_scores_both_halves() {
         })
         .collect();
     let stray = Sphere {
-        c: [0.0, 0.0, 7.2e-3],
+        c: [0.0, 0.0, 10.2e-3],
         r: 0.12e-3,
     };
     let mut all: Vec<Sphere> = Vec::new();
@@ -505,9 +507,10 @@ fn sheared_yade_stalk_with_a_plain_bond_table_scores_both_halves() {
     all.push(stray);
     group.push(4);
     assert_eq!(chip.len(), 22);
+    assert!(22 * 100 < all.len(), "{} spheres", all.len());
     let mut t = String::from("#format x_y_z_r_attrs\n# x y z r id fixed\n");
     for (i, p) in all.iter().enumerate() {
-        let fixed = (group[i] < 2 && (p.c[2] < 0.3e-3 || p.c[2] > 5.7e-3)) as u8;
+        let fixed = (group[i] < 2 && (p.c[2] < 0.3e-3 || p.c[2] > 8.7e-3)) as u8;
         let _ = writeln!(
             t,
             "{:.9e}\t{:.9e}\t{:.9e}\t{:.9e}\t{}\t{fixed}",
