@@ -709,7 +709,7 @@ mod tests {
                 doc.clear();
             }
         }
-        assert_eq!(checked, 8);
+        assert_eq!(checked, 9);
     }
 
     #[test]

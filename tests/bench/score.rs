@@ -478,8 +478,8 @@ fn cutface_stages(files: &[PathBuf]) -> CfStages {
             lap(8, &mut clock);
             // The hysteresis is timed inside the scanline stage and moved to its own line
             // after the loop.
-            for k in 0..2 {
-                hyst[k] += dh[k];
+            for (h, d) in hyst.iter_mut().zip(dh) {
+                *h += d;
             }
             let rough = cutface::roughness::evaluate(&prof, &p.roughness).expect("roughness");
             let outline = c.outline(w);
