@@ -39,6 +39,10 @@ pub struct BatchOptions {
     /// Memory budget shared by the workers (default none: no waiting). Each worker reserves
     /// the image's estimated scoring memory ([`crate::limits::scoring_bytes`]) before decoding.
     pub budget: Option<std::sync::Arc<crate::limits::Budget>>,
+    /// Folder for profile CSVs (one per section, [`crate::scores::profile_table`]).
+    pub profiles: Option<PathBuf>,
+    /// Keep each section's profile in its row (for `--json-profiles`).
+    pub keep_profiles: bool,
 }
 
 impl Default for BatchOptions {
@@ -49,6 +53,8 @@ impl Default for BatchOptions {
             overlays: None,
             max_decode_bytes: crate::limits::DEFAULT_MAX_DECODE_BYTES,
             budget: None,
+            profiles: None,
+            keep_profiles: false,
         }
     }
 }
@@ -259,6 +265,11 @@ fn sample_of(input: &Input, manifest: Option<&Manifest>) -> String {
         .unwrap_or_else(|| input.sample.clone())
 }
 
+/// Profile file name for a sample (path separators become `__`).
+pub fn profile_name(sample: &str) -> String {
+    format!("{}.csv", sample.replace(['/', '\\'], "__"))
+}
+
 /// Scores one input (never panics on bad input: every failure is a failed row).
 pub fn score_one(
     input: &Input,
@@ -341,7 +352,7 @@ fn score_one_named(
         });
         if let Some(dir) = &opts.overlays {
             let img = match &scored {
-                Ok(s) => section::overlay::draw(&loaded.image, s),
+                Ok(s) => section::overlay::draw_named(&loaded.image, s, &row.sample),
                 Err(e) => {
                     let mut img = loaded.image.to_rgb8();
                     section::overlay::caption(
@@ -360,7 +371,16 @@ fn score_one_named(
                 .map_err(|e| Error::image(dir, e.to_string()))?;
             crate::table::write_atomic(&dir.join(overlay_file), &buf.into_inner())?;
         }
-        Ok(Summary::from(&scored?))
+        let scored = scored?;
+        if let Some(dir) = &opts.profiles {
+            let t = crate::scores::profile_table(&scored.profile, scored.height);
+            t.write_csv(&dir.join(profile_name(&row.sample)))?;
+        }
+        let mut sum = Summary::from(&scored);
+        if opts.keep_profiles {
+            sum.profile = Some(scored.profile.clone());
+        }
+        Ok(sum)
     })();
     row.outcome = result.map_err(|e| e.to_string());
     row

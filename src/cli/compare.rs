@@ -51,6 +51,10 @@ pub struct CompareArgs {
     /// Bar chart of failure rates with Wilson intervals, .png or .svg (repeatable).
     #[arg(long, value_name = "FILE")]
     pub rates_plot: Vec<PathBuf>,
+    /// Leave out rows flagged by the section quality checks (`qc = warn: …`), as failed rows
+    /// are; without it they are counted per group and kept.
+    #[arg(long)]
+    pub exclude_qc: bool,
     /// Print nothing on success (outputs are still written).
     #[arg(long, short)]
     pub quiet: bool,
@@ -82,6 +86,7 @@ impl CompareArgs {
             seed: self.seed,
             filters: self.filter,
             unit: self.unit,
+            exclude_qc: self.exclude_qc,
             ..CompareConfig::default()
         };
         for f in &config.filters {

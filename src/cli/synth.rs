@@ -68,6 +68,13 @@ pub struct SynthArgs {
     /// with the same value.
     #[arg(long)]
     group: Option<String>,
+    /// Appearance family: `plain` (the default generator) or `broad` (the physical optics
+    /// family over ten conditions — even, ramp, low-contrast, glow, specular, shadow, defocus,
+    /// small, near-top, mixed — on dark and light plates in two groups A and B; see
+    /// docs/scoring-qc.md). With `broad`, --ra-px, --plate, --rotate-deg, --dust and
+    /// --scale-bar are drawn per section.
+    #[arg(long, default_value = "plain")]
+    family: String,
 }
 
 fn parse_defects(s: &str) -> anyhow::Result<DefectPlan> {
@@ -116,6 +123,11 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
         ..Default::default()
     };
     p.validate()?;
+    let broad = match a.family.as_str() {
+        "plain" => false,
+        "broad" => true,
+        other => anyhow::bail!("--family: `{other}` is not one of plain, broad"),
+    };
     let digits = (a.n.max(1) as f64).log10().floor() as usize + 1;
     let digits = digits.max(3);
     // Every file the run writes is checked before the first is generated: existing photos
@@ -132,14 +144,33 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
     let rows: Vec<anyhow::Result<Vec<String>>> = (0..a.n)
         .into_par_iter()
         .map(|i| {
-            let s = synth::generate(&p, a.seed, i);
+            let (sp, drawn) = if broad {
+                let (sp, d) = synth::broad_params(&p, a.seed, i);
+                (sp, Some(d))
+            } else {
+                (p.clone(), None)
+            };
+            let s = synth::generate(&sp, a.seed, i);
             let stem = format!("{}{:0digits$}", a.prefix, i + 1);
             let path = synth::write_section(&a.out, &stem, &s, format, a.jpeg_quality)?;
             let t = &s.truth;
+            let group = match (&a.group, &drawn) {
+                (Some(g), _) => g.clone(),
+                (None, Some(d)) => d.group.to_string(),
+                (None, None) => String::new(),
+            };
             Ok(vec![
                 path.file_name().unwrap().to_string_lossy().into_owned(),
-                a.group.clone().unwrap_or_default(),
-                a.group.clone().unwrap_or_default(),
+                group.clone(),
+                group,
+                drawn
+                    .as_ref()
+                    .map(|d| d.condition.name().to_string())
+                    .unwrap_or_default(),
+                drawn
+                    .as_ref()
+                    .map(|d| fmt_f64(d.plate_de))
+                    .unwrap_or_default(),
                 fmt_f64(t.um_per_px),
                 fmt_f64(t.ra_c_px),
                 fmt_f64(t.ra_c_um),
@@ -154,6 +185,8 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
         "path",
         "tool",
         "group",
+        "condition",
+        "plate_de",
         "um_per_px",
         "true_ra_c_px",
         "true_ra_c_um",
@@ -165,13 +198,18 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
     for r in rows {
         table.rows.push(r?);
     }
-    if a.group.is_none() {
-        for name in ["group", "tool"] {
-            let g = table.col(name).unwrap();
-            table.columns.remove(g);
-            for r in &mut table.rows {
-                r.remove(g);
-            }
+    let mut drop = vec![];
+    if !broad {
+        drop.extend(["condition", "plate_de"]);
+        if a.group.is_none() {
+            drop.extend(["group", "tool"]);
+        }
+    }
+    for name in drop {
+        let g = table.col(name).unwrap();
+        table.columns.remove(g);
+        for r in &mut table.rows {
+            r.remove(g);
         }
     }
     table.write_csv(&a.out.join("manifest.csv"))?;

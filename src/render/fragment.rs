@@ -165,6 +165,10 @@ pub struct FragmentParams {
     pub clamp_depth: f64,
     /// Keep or drop loose particles. Default [`Loose::Keep`].
     pub loose: Loose,
+    /// Smallest retained piece, as a fraction of the snapshot's particles: a smaller fragment at
+    /// an end is a chip or a lone particle, not part of the held stalk, and a piece that small
+    /// fails its row (dimensionless). Default 0.01.
+    pub min_piece_frac: f64,
 }
 
 impl Default for FragmentParams {
@@ -173,6 +177,7 @@ impl Default for FragmentParams {
             gap_tolerance: 0.1,
             clamp_depth: 1.0,
             loose: Loose::Keep,
+            min_piece_frac: 0.01,
         }
     }
 }
@@ -185,6 +190,9 @@ impl FragmentParams {
         }
         if !(self.clamp_depth > 0.0 && self.clamp_depth.is_finite()) {
             return Err(Error::param("--clamp-depth", "must be a finite number > 0"));
+        }
+        if !(0.0..1.0).contains(&self.min_piece_frac) {
+            return Err(Error::param("min_piece_frac", "must lie in [0, 1)"));
         }
         Ok(())
     }
@@ -257,31 +265,45 @@ pub fn proximity_pairs(p: &Particles, tol: f64) -> Vec<(usize, usize)> {
     out
 }
 
-/// Indices of the particles held by the clamp at `end` of `axis`.
+/// The `k`-th smallest of `v` (1-based), `k` clamped to `v`'s length.
+fn kth(mut v: Vec<f64>, k: usize) -> f64 {
+    let k = k.clamp(1, v.len()) - 1;
+    *v.select_nth_unstable_by(k, f64::total_cmp).1
+}
+
+/// Indices of the particles held by the clamp at `end` of `axis`: those within `clamp_depth`
+/// median diameters of the stalk's end, the end being the surface of the ⌈0.5 %⌉-th most
+/// extreme particle — so a lone chip or particle that strayed beyond the end does not define
+/// where the clamp is (with fewer than 200 particles, the most extreme one).
 pub fn clamped(p: &Particles, axis: Axis, end: End, clamp_depth: f64) -> Vec<usize> {
     let a = axis.index();
     let mut d: Vec<f64> = p.radii.iter().map(|r| 2.0 * r).collect();
     d.sort_by(f64::total_cmp);
     let band = clamp_depth * d[d.len() / 2];
+    let k = (p.len() as f64 * 0.005).ceil() as usize;
     match end {
         End::Min => {
-            let lo = p
-                .positions
-                .iter()
-                .zip(&p.radii)
-                .map(|(q, r)| q[a] - r)
-                .fold(f64::INFINITY, f64::min);
+            let lo = kth(
+                p.positions
+                    .iter()
+                    .zip(&p.radii)
+                    .map(|(q, r)| q[a] - r)
+                    .collect(),
+                k,
+            );
             (0..p.len())
                 .filter(|&i| p.positions[i][a] - p.radii[i] <= lo + band)
                 .collect()
         }
         End::Max => {
-            let hi = p
-                .positions
-                .iter()
-                .zip(&p.radii)
-                .map(|(q, r)| q[a] + r)
-                .fold(f64::NEG_INFINITY, f64::max);
+            let hi = -kth(
+                p.positions
+                    .iter()
+                    .zip(&p.radii)
+                    .map(|(q, r)| -(q[a] + r))
+                    .collect(),
+                k,
+            );
             (0..p.len())
                 .filter(|&i| p.positions[i][a] + p.radii[i] >= hi - band)
                 .collect()
@@ -315,11 +337,31 @@ pub fn retained(p: &Particles, axis: Axis, end: End, params: &FragmentParams) ->
             Connectivity::Proximity
         }
     };
-    let roots = |g: &mut Dsu, v: &[usize]| -> std::collections::HashSet<usize> {
-        v.iter().map(|&i| g.find(i)).collect()
+    // The piece held at each end: the fragments reaching the end region that are not smaller
+    // than `min_piece_frac` of the snapshot (else the largest one) — chips and lone particles
+    // that also reach it are not part of the face.
+    let mut size = vec![0usize; n];
+    for i in 0..n {
+        let r = g.find(i);
+        size[r] += 1;
+    }
+    let min = ((params.min_piece_frac * n as f64).ceil() as usize).max(1);
+    let largest = |g: &mut Dsu, v: &[usize]| -> std::collections::HashSet<usize> {
+        let roots: std::collections::HashSet<usize> = v.iter().map(|&i| g.find(i)).collect();
+        let big: std::collections::HashSet<usize> =
+            roots.iter().copied().filter(|&r| size[r] >= min).collect();
+        if big.is_empty() {
+            roots
+                .into_iter()
+                .max_by_key(|&r| (size[r], usize::MAX - r))
+                .into_iter()
+                .collect()
+        } else {
+            big
+        }
     };
-    let base = roots(&mut g, &clamped(p, axis, end, params.clamp_depth));
-    let other = roots(&mut g, &clamped(p, axis, end.other(), params.clamp_depth));
+    let base = largest(&mut g, &clamped(p, axis, end, params.clamp_depth));
+    let other = largest(&mut g, &clamped(p, axis, end.other(), params.clamp_depth));
     let mut state = vec![0u8; n]; // 0 free, 1 retained, 2 other clamp, 3 loose
     for (i, s) in state.iter_mut().enumerate() {
         let r = g.find(i);

@@ -61,6 +61,9 @@ pub struct GroupInfo {
     pub rows: usize,
     /// Of those, rows with `status = failed` (left out of every metric).
     pub failed: usize,
+    /// Of the rows not failed, those flagged by the quality checks (`qc = warn: …`); left out
+    /// of every metric with `exclude_qc`.
+    pub flagged: usize,
 }
 
 /// The summary of one group for one metric.
@@ -212,7 +215,7 @@ pub fn compare(table: &Table, cfg: &CompareConfig) -> Result<CompareReport> {
         current = std::borrow::Cow::Owned(t);
     }
     let mut unit_warning = None;
-    let grouping = group_rows(&current, &cfg.by)?;
+    let grouping = group_rows(&current, &cfg.by, cfg.exclude_qc)?;
     let unit = match cfg.unit.as_deref() {
         Some("none") => None,
         Some(u) => Some((u.to_string(), false)),
@@ -235,7 +238,7 @@ pub fn compare(table: &Table, cfg: &CompareConfig) -> Result<CompareReport> {
     }
     let table: &Table = &current;
     let path = table.path.as_deref();
-    let grouping = group_rows(table, &cfg.by)?;
+    let grouping = group_rows(table, &cfg.by, cfg.exclude_qc)?;
     let names = &grouping.names;
     let by_label = cfg.by.join("/");
     if names.len() < 2 {
@@ -268,14 +271,21 @@ pub fn compare(table: &Table, cfg: &CompareConfig) -> Result<CompareReport> {
             name: n.clone(),
             rows: 0,
             failed: 0,
+            flagged: 0,
         })
         .collect();
     let mut ungrouped_rows = 0;
-    for (g, f) in grouping.of_row.iter().zip(&grouping.failed) {
+    for ((g, f), w) in grouping
+        .of_row
+        .iter()
+        .zip(&grouping.failed)
+        .zip(&grouping.flagged)
+    {
         match g {
             Some(g) => {
                 groups[*g].rows += 1;
-                groups[*g].failed += usize::from(*f);
+                groups[*g].failed += usize::from(*f && !*w);
+                groups[*g].flagged += usize::from(*w);
             }
             None => ungrouped_rows += 1,
         }

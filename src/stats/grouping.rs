@@ -37,6 +37,9 @@ pub struct CompareConfig {
     /// into one sample before any test; `none` tests rows as they are. Default: None, meaning
     /// detected (see [`super::detect_unit`]).
     pub unit: Option<String>,
+    /// Leave out rows flagged by the section quality checks (`qc` starting with `warn`), as
+    /// failed rows are. Default: `false`.
+    pub exclude_qc: bool,
 }
 
 impl Default for CompareConfig {
@@ -52,6 +55,7 @@ impl Default for CompareConfig {
             alpha: 0.05,
             filters: Vec::new(),
             unit: None,
+            exclude_qc: false,
         }
     }
 }
@@ -96,11 +100,13 @@ pub(crate) struct Grouping {
     pub names: Vec<String>,
     /// For each row, its group index (`None`: empty `by` cell).
     pub of_row: Vec<Option<usize>>,
-    /// For each row, whether it has `status = failed`.
+    /// For each row, whether it has `status = failed` (or, with `exclude_qc`, is flagged).
     pub failed: Vec<bool>,
+    /// For each row not failed, whether its `qc` is a warning.
+    pub flagged: Vec<bool>,
 }
 
-pub(crate) fn group_rows(table: &Table, by: &[String]) -> Result<Grouping> {
+pub(crate) fn group_rows(table: &Table, by: &[String], exclude_qc: bool) -> Result<Grouping> {
     let cols = by
         .iter()
         .map(|c| table.require(c))
@@ -108,9 +114,14 @@ pub(crate) fn group_rows(table: &Table, by: &[String]) -> Result<Grouping> {
     let status = table.col("status");
     let mut names: Vec<String> = Vec::new();
     let mut of_row = Vec::with_capacity(table.rows.len());
+    let qc = table.col("qc");
     let mut failed = Vec::with_capacity(table.rows.len());
+    let mut flagged = Vec::with_capacity(table.rows.len());
     for row in &table.rows {
-        failed.push(status.is_some_and(|s| row[s].eq_ignore_ascii_case("failed")));
+        let f = status.is_some_and(|s| row[s].eq_ignore_ascii_case("failed"));
+        let w = !f && qc.is_some_and(|q| row[q].trim_start().starts_with("warn"));
+        failed.push(f || (exclude_qc && w));
+        flagged.push(w);
         let parts: Vec<&str> = cols.iter().map(|&c| row[c].as_str()).collect();
         if parts.iter().any(|p| p.is_empty()) {
             of_row.push(None);
@@ -130,6 +141,7 @@ pub(crate) fn group_rows(table: &Table, by: &[String]) -> Result<Grouping> {
         names,
         of_row,
         failed,
+        flagged,
     })
 }
 

@@ -86,6 +86,9 @@ impl CompareReport {
                 if g.failed > 0 {
                     let _ = write!(x, ", {} failed", g.failed);
                 }
+                if g.flagged > 0 {
+                    let _ = write!(x, ", {} flagged by qc", g.flagged);
+                }
                 if self.reference.as_deref() == Some(g.name.as_str()) {
                     x.push_str(if self.reference_is_default {
                         ", reference: first group"
