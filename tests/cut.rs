@@ -240,7 +240,19 @@ fn simulate_sweeps_the_blade_angle_writes_tables_and_figures_and_resumes() {
     ] {
         s.require(c).unwrap();
     }
-    assert!((0..4).all(|k| s.get(k, "source") == Some("dem") && s.get(k, "status") == Some("ok")));
+    // Every face is a DEM row; a face the section checks cannot stand behind (at 20° this
+    // small stalk tears at a clamp and its ragged face runs into the crop's top) is failed
+    // with its qc reason, never reported as ok.
+    for k in 0..4 {
+        assert_eq!(s.get(k, "source"), Some("dem"));
+        let ok = s.get(k, "status") == Some("ok");
+        let qc_failed = s.get(k, "error").is_some_and(|e| e.contains("qc failed"));
+        assert!(ok || qc_failed, "{:?}", s.rows[k]);
+    }
+    assert!(
+        (0..4).any(|k| s.get(k, "status") == Some("ok")),
+        "the 60° faces score"
+    );
     for f in ["force_curves.png", "peak_forces.png", "face_ra_c.png"] {
         let img = image::open(out.join(f)).unwrap();
         assert!(img.width() > 500);

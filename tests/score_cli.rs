@@ -598,7 +598,7 @@ fn broad_family_profiles_qc_columns_and_compare_exclude_qc() {
             "compare",
             "scores.csv",
             "--by",
-            "group",
+            "plate",
             "--resamples",
             "1000",
         ];

@@ -323,6 +323,25 @@ pub fn compare(table: &Table, cfg: &CompareConfig) -> Result<CompareReport> {
             ),
         );
     }
+    let flagged: usize = groups.iter().map(|g| g.flagged).sum();
+    if flagged > 0 {
+        let per: Vec<String> = groups
+            .iter()
+            .map(|g| format!("{} {} of {}", g.name, g.flagged, g.rows))
+            .collect();
+        notes.insert(
+            0,
+            format!(
+                "{flagged} row(s) flagged by the quality checks (qc = warn) are {} ({}).",
+                if cfg.exclude_qc {
+                    "left out of every metric (--exclude-qc)"
+                } else {
+                    "included; --exclude-qc leaves them out"
+                },
+                per.join(", ")
+            ),
+        );
+    }
     if let Some(w) = unit_warning {
         notes.insert(0, format!("{w}."));
     }

@@ -528,7 +528,7 @@ fn same_file_names_in_different_folders_and_append_again() {
 fn sheared_yade_stalk_with_a_plain_bond_table_scores_both_halves() {
     use std::fmt::Write as _;
     let d = tempfile::tempdir().unwrap();
-    // 9 mm long (about 2 700 spheres), so the 22-sphere chip is under 1 % of the snapshot, as
+    // 9 mm long (about 2 100 spheres), so the 20-sphere chip is under 1 % of the snapshot, as
     // in the Yade file (22 of about 4 400).
     let cyl = stalk::packed_cylinder(1.0e-3, 9e-3, 0.12e-3, 0.0, 0.02, 5);
     let lower: Vec<Sphere> = stalk::cut(&cyl, |x, _| 2.8e-3 + 0.15 * x);
@@ -537,11 +537,11 @@ fn sheared_yade_stalk_with_a_plain_bond_table_scores_both_halves() {
         .filter(|p| p.c[2] > 3.2e-3 + 0.15 * p.c[0])
         .copied()
         .collect();
-    // The chip: 22 spheres of the lattice near the cut, moved 1.6 mm sideways to the min end.
+    // The chip: 20 spheres of the lattice near the cut, moved 1.6 mm sideways to the min end.
     let chip: Vec<Sphere> = cyl
         .iter()
         .filter(|p| p.c[2] > 2.9e-3 && p.c[2] < 3.1e-3)
-        .take(22)
+        .take(20)
         .map(|p| Sphere {
             c: [p.c[0] + 2.6e-3, p.c[1], p.c[2] - 2.9e-3],
             r: p.r,
@@ -568,8 +568,8 @@ fn sheared_yade_stalk_with_a_plain_bond_table_scores_both_halves() {
     }
     all.push(stray);
     group.push(4);
-    assert_eq!(chip.len(), 22);
-    assert!(22 * 100 < all.len(), "{} spheres", all.len());
+    assert_eq!(chip.len(), 20);
+    assert!(20 * 100 < all.len(), "{} spheres", all.len());
     let mut t = String::from("#format x_y_z_r_attrs\n# x y z r id fixed\n");
     for (i, p) in all.iter().enumerate() {
         let fixed = (group[i] < 2 && (p.c[2] < 0.3e-3 || p.c[2] > 8.7e-3)) as u8;

@@ -214,9 +214,12 @@ fn detached_top_and_chip_are_not_part_of_the_face() {
     let top_piece = render::pieces(&p, Some(Axis::Z), &[End::Max], &FragmentParams::default())
         .remove(0)
         .unwrap();
+    // Everything but the bottom piece and the two loose spheres, less the 6-sphere fragment
+    // touching the top end: under 1 % of the particles, it is a chip, not part of the piece
+    // held by the clamp (issue 13: the retained piece is the large fragment at that end).
     assert_eq!(
         top_piece.fragment.indices.len(),
-        all.len() - bottom.len() - 2
+        all.len() - bottom.len() - 2 - 6
     );
 }
 
