@@ -153,10 +153,11 @@ fn documented_defaults_match_default() {
     check_fields(
         include_str!("render/fragment.rs"),
         "FragmentParams",
-        2,
+        3,
         &|f| match f {
             "gap_tolerance" => Some(fr.gap_tolerance),
             "clamp_depth" => Some(fr.clamp_depth),
+            "min_piece_frac" => Some(fr.min_piece_frac),
             _ => None,
         },
     );

@@ -207,7 +207,7 @@ mod tests {
                 doc.clear();
             }
         }
-        assert_eq!(checked, 10);
+        assert_eq!(checked, 11);
     }
 
     #[test]
