@@ -387,15 +387,19 @@ fn rendered_rows_join_photo_rows_in_one_table() {
         ],
     );
     assert!(o.status.success(), "{}", util::text(&o));
-    let mut s = stalk::packed_cylinder(1.0e-3, 4e-3, 0.1e-3, 0.1, 0.05, 5);
-    s.sort_by(|a, b| a.c[2].total_cmp(&b.c[2]));
-    s.truncate(1500);
-    stalk::write_dump(&d.path().join("sim.dump"), &[(100, &s[..])]);
+    // Two simulated cuts (two packings): each is one unit in `compare` whatever its azimuths.
+    for (name, seed) in [("sim.dump", 5), ("sim2.dump", 6)] {
+        let mut s = stalk::packed_cylinder(1.0e-3, 4e-3, 0.1e-3, 0.1, 0.05, seed);
+        s.sort_by(|a, b| a.c[2].total_cmp(&b.c[2]));
+        s.truncate(1500);
+        stalk::write_dump(&d.path().join(name), &[(100, &s[..])]);
+    }
     let o = util::run_in(
         d.path(),
         &[
             "render",
             "sim.dump",
+            "sim2.dump",
             "--azimuths",
             "0,90,180",
             "--append",
@@ -407,7 +411,7 @@ fn rendered_rows_join_photo_rows_in_one_table() {
     assert!(o.status.success(), "{}", util::text(&o));
     let t = Table::read_csv(&d.path().join("all.csv")).unwrap();
     let photos = Table::read_csv(&d.path().join("photos.csv")).unwrap();
-    assert_eq!(t.rows.len(), photos.rows.len() + 3);
+    assert_eq!(t.rows.len(), photos.rows.len() + 6);
     let src: Vec<&str> = (0..t.rows.len())
         .map(|r| t.get(r, "source").unwrap())
         .collect();
@@ -415,7 +419,7 @@ fn rendered_rows_join_photo_rows_in_one_table() {
         src.iter().filter(|s| **s == "image").count(),
         photos.rows.len()
     );
-    assert_eq!(src.iter().filter(|s| **s == "dem").count(), 3);
+    assert_eq!(src.iter().filter(|s| **s == "dem").count(), 6);
     assert_eq!(t.columns.last().map(String::as_str), Some("error"));
     for r in 0..t.rows.len() {
         assert_eq!(t.get(r, "status"), Some("ok"), "{:?}", t.rows[r]);
