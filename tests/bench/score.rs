@@ -535,9 +535,9 @@ fn cutface_stages(files: &[PathBuf]) -> CfStages {
                 .drift
                 .max((whole.roughness.ra_c_px - rough.ra_c_px).abs());
         }
-        for k in 0..2 {
-            st.total[8][k] -= hyst[k];
-            st.total[9][k] += hyst[k];
+        for (k, h) in hyst.iter().enumerate() {
+            st.total[8][k] -= h;
+            st.total[9][k] += h;
         }
         st
     })
