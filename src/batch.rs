@@ -289,20 +289,7 @@ fn score_one_named(
     overlay_file: &str,
 ) -> ScoreRow {
     let mrow = manifest.and_then(|m| m.lookup(&input.path));
-    let mut row = ScoreRow {
-        sample: mrow
-            .and_then(|r| manifest.unwrap().sample(r))
-            .unwrap_or_else(|| input.sample.clone()),
-        source: Source::Image,
-        path: input.path.display().to_string(),
-        manifest: match (manifest, mrow) {
-            (Some(m), Some(r)) => m.carried(r),
-            _ => Vec::new(),
-        },
-        extra: Vec::new(),
-        calibration: None,
-        outcome: Err(String::new()),
-    };
+    let mut row = score_one_failed(input, manifest);
     let result = (|| -> Result<Summary, Error> {
         if let Some(e) = &input.error {
             return Err(Error::image(&input.path, e.clone()));
