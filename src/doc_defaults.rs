@@ -161,6 +161,10 @@ fn documented_defaults_match_default() {
             _ => None,
         },
     );
+    // A non-numeric default: the loose-particle choice, documented as an enum value.
+    assert_eq!(fr.loose, crate::render::Loose::Keep);
+    assert!(include_str!("render/fragment.rs")
+        .contains("Keep or drop loose particles. Default [`Loose::Keep`]."));
     // The workbench.
     let o = crate::validate::Options::default();
     check_fields(

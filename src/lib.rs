@@ -26,6 +26,7 @@ pub mod sim;
 pub mod stats;
 pub mod synth;
 pub mod table;
+pub mod union_find;
 pub mod validate;
 
 pub use error::{Error, Result};

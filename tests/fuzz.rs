@@ -11,7 +11,7 @@
 use cutface::experiment::Scenario;
 use cutface::manifest::Manifest;
 use cutface::model::Formula;
-use cutface::render::io::{read_bonds, read_particles, Particles, ReadOptions};
+use cutface::render::io::{read_bonds, read_particles, ParticleSnapshot, ReadOptions};
 use cutface::table::Table;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -187,11 +187,11 @@ fn bond_readers_survive_mutations() {
     let d = tempfile::tempdir().unwrap();
     let f = crate::util::fixtures().join("formats");
     // Particles with every id a bond file could name (the examples use small ids).
-    let particles = Particles {
-        ids: (0..64).map(cutface::render::io::ParticleId).collect(),
+    let particles = ParticleSnapshot {
+        ids: (0..64).map(cutface::render::io::FileId).collect(),
         positions: (0..64).map(|i| [i as f64 * 1e-3, 0.0, 0.0]).collect(),
         radii: vec![5e-4; 64],
-        ..Particles::default()
+        ..ParticleSnapshot::default()
     };
     for name in [
         "lammps_dump_local_example.txt",

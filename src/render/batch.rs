@@ -5,7 +5,7 @@
 
 use super::face::{self, Look, Piece};
 use super::fragment::{Axis, End, FragmentParams};
-use super::io::{self, Particles, ReadOptions};
+use super::io::{self, ParticleSnapshot, ReadOptions};
 use super::view::{View, ViewParams};
 use crate::error::{Error, Result};
 use crate::section::{self, SectionScore};
@@ -128,7 +128,11 @@ pub fn bonds_path(template: &str, path: &Path) -> PathBuf {
 }
 
 /// Reads `path` (and its bonds file) and returns its snapshots with bonds attached.
-pub fn read(path: &Path, bonds: Option<&Path>, opts: &ReadOptions) -> Result<Vec<Particles>> {
+pub fn read(
+    path: &Path,
+    bonds: Option<&Path>,
+    opts: &ReadOptions,
+) -> Result<Vec<ParticleSnapshot>> {
     let mut snaps = io::read_particles(path, opts)?;
     if let Some(b) = bonds {
         for s in &mut snaps {
@@ -143,7 +147,11 @@ pub fn read(path: &Path, bonds: Option<&Path>, opts: &ReadOptions) -> Result<Vec
 }
 
 /// Renders and scores every snapshot × piece × azimuth of already-read snapshots.
-pub fn run_snapshots(path: &Path, snaps: &[Particles], params: &BatchParams) -> Vec<FaceResult> {
+pub fn run_snapshots(
+    path: &Path,
+    snaps: &[ParticleSnapshot],
+    params: &BatchParams,
+) -> Vec<FaceResult> {
     let mut out = Vec::new();
     for s in snaps {
         let pieces = face::pieces(s, params.axis, &params.ends, &params.fragment);
@@ -184,7 +192,7 @@ pub fn run_snapshots(path: &Path, snaps: &[Particles], params: &BatchParams) -> 
 
 fn one_face(
     path: &Path,
-    s: &Particles,
+    s: &ParticleSnapshot,
     piece: &Piece,
     az: f64,
     params: &BatchParams,

@@ -3,7 +3,7 @@
 //! `section::score` call as photos.
 
 use super::fragment::{retained, Axis, End, Fragment, FragmentParams};
-use super::io::Particles;
+use super::io::ParticleSnapshot;
 use super::view::{self, View, ViewParams};
 use crate::error::{Error, Result};
 use crate::synth::appearance::{self, Appearance, Plate};
@@ -64,7 +64,7 @@ pub struct Piece {
 /// When two requested pieces are one fragment (the cut did not go through), that is an error
 /// for both.
 pub fn pieces(
-    p: &Particles,
+    p: &ParticleSnapshot,
     axis: Option<Axis>,
     ends: &[End],
     fp: &FragmentParams,
@@ -106,6 +106,6 @@ pub fn pieces(
 }
 
 /// Renders `piece` of `p` at `params` (its azimuth included).
-pub fn render_piece(p: &Particles, piece: &Piece, params: &ViewParams) -> Result<View> {
+pub fn render_piece(p: &ParticleSnapshot, piece: &Piece, params: &ViewParams) -> Result<View> {
     view::render(p, &piece.fragment.indices, piece.axis, piece.end, params)
 }

@@ -7,8 +7,9 @@
 //! are counted and kept or dropped ([`Loose`]).
 
 use super::grid::Grid;
-use super::io::Particles;
+use super::io::ParticleSnapshot;
 use crate::error::{Error, Result};
+use crate::union_find::UnionFind;
 
 /// A coordinate axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -35,7 +36,7 @@ impl Axis {
         ["x", "y", "z"][self.index()]
     }
     /// The axis along which the particles' bounding box is longest (ties → the earlier axis).
-    pub fn longest(p: &Particles) -> Axis {
+    pub fn longest(p: &ParticleSnapshot) -> Axis {
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
         for (q, r) in p.positions.iter().zip(&p.radii) {
@@ -222,28 +223,8 @@ pub struct Fragment {
     pub reaches_other_end: bool,
 }
 
-struct Dsu(Vec<usize>);
-impl Dsu {
-    fn new(n: usize) -> Dsu {
-        Dsu((0..n).collect())
-    }
-    fn find(&mut self, mut i: usize) -> usize {
-        while self.0[i] != i {
-            self.0[i] = self.0[self.0[i]];
-            i = self.0[i];
-        }
-        i
-    }
-    fn union(&mut self, a: usize, b: usize) {
-        let (a, b) = (self.find(a), self.find(b));
-        if a != b {
-            self.0[a.max(b)] = a.min(b);
-        }
-    }
-}
-
 /// Pairs (i < j) whose surface gap is ≤ `tol` × their mean radius.
-pub fn proximity_pairs(p: &Particles, tol: f64) -> Vec<(usize, usize)> {
+pub fn proximity_pairs(p: &ParticleSnapshot, tol: f64) -> Vec<(usize, usize)> {
     let rmax = p.radii.iter().copied().fold(0.0, f64::max);
     let reach = 2.0 * rmax * (1.0 + tol);
     let grid = Grid::new(&p.positions, reach.max(1e-300));
@@ -275,7 +256,7 @@ fn kth(mut v: Vec<f64>, k: usize) -> f64 {
 /// median diameters of the stalk's end, the end being the surface of the ⌈0.5 %⌉-th most
 /// extreme particle — so a lone chip or particle that strayed beyond the end does not define
 /// where the clamp is (with fewer than 200 particles, the most extreme one).
-pub fn clamped(p: &Particles, axis: Axis, end: End, clamp_depth: f64) -> Vec<usize> {
+pub fn clamped(p: &ParticleSnapshot, axis: Axis, end: End, clamp_depth: f64) -> Vec<usize> {
     let a = axis.index();
     let mut d: Vec<f64> = p.radii.iter().map(|r| 2.0 * r).collect();
     d.sort_by(f64::total_cmp);
@@ -315,11 +296,11 @@ pub fn clamped(p: &Particles, axis: Axis, end: End, clamp_depth: f64) -> Vec<usi
 ///
 /// # Panics
 /// When `p` is empty (readers never return an empty snapshot).
-pub fn retained(p: &Particles, axis: Axis, end: End, params: &FragmentParams) -> Fragment {
+pub fn retained(p: &ParticleSnapshot, axis: Axis, end: End, params: &FragmentParams) -> Fragment {
     assert!(!p.is_empty(), "retained: no particles");
     let n = p.len();
     let prox = proximity_pairs(p, params.gap_tolerance);
-    let mut g = Dsu::new(n);
+    let mut g = UnionFind::new(n);
     let connectivity = match &p.bonds {
         Some(bonds) => {
             let idx = p.index_of();
@@ -346,7 +327,7 @@ pub fn retained(p: &Particles, axis: Axis, end: End, params: &FragmentParams) ->
         size[r] += 1;
     }
     let min = ((params.min_piece_frac * n as f64).ceil() as usize).max(1);
-    let largest = |g: &mut Dsu, v: &[usize]| -> std::collections::HashSet<usize> {
+    let largest = |g: &mut UnionFind, v: &[usize]| -> std::collections::HashSet<usize> {
         let roots: std::collections::HashSet<usize> = v.iter().map(|&i| g.find(i)).collect();
         let big: std::collections::HashSet<usize> =
             roots.iter().copied().filter(|&r| size[r] >= min).collect();
@@ -405,14 +386,14 @@ pub fn retained(p: &Particles, axis: Axis, end: End, params: &FragmentParams) ->
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::io::{Bond, ParticleId};
+    use crate::render::io::{Bond, FileId};
 
     /// A column of touching unit spheres along z at z = 0, 2, 4, ...; `gap_after` inserts a gap.
-    fn column(n: usize, gap_after: usize) -> Particles {
-        let mut p = Particles::default();
+    fn column(n: usize, gap_after: usize) -> ParticleSnapshot {
+        let mut p = ParticleSnapshot::default();
         for i in 0..n {
             let z = 2.0 * i as f64 + if i > gap_after { 1.0 } else { 0.0 };
-            p.ids.push(ParticleId(i as u64 + 1));
+            p.ids.push(FileId(i as u64 + 1));
             p.positions.push([0.0, 0.0, z]);
             p.radii.push(1.0);
         }
@@ -435,8 +416,8 @@ mod tests {
         // Bonded 1–2–3–4, then 5 touches 4 but is unbonded (loose), 6–7–8 bonded to the top.
         let mut p = column(8, 100);
         let bond = |a, b, intact| Bond {
-            a: ParticleId(a),
-            b: ParticleId(b),
+            a: FileId(a),
+            b: FileId(b),
             intact,
         };
         p.bonds = Some(vec![
@@ -470,20 +451,5 @@ mod tests {
         let f = retained(&p, Axis::Z, End::Min, &FragmentParams::default());
         assert!(f.reaches_other_end);
         assert_eq!(f.indices.len(), 5);
-    }
-}
-
-#[cfg(test)]
-mod doc_tests {
-    use super::*;
-
-    #[test]
-    fn field_docs_state_the_defaults() {
-        let src = include_str!("fragment.rs");
-        let d = FragmentParams::default();
-        assert!(src.contains(&format!("(dimensionless). Default {}.", d.gap_tolerance)));
-        assert!(src.contains(&format!("(dimensionless). Default {:.1}.", d.clamp_depth)));
-        assert_eq!(d.loose, Loose::Keep);
-        assert!(src.contains("Keep or drop loose particles. Default [`Loose::Keep`]."));
     }
 }

@@ -4,7 +4,7 @@
 //! the bottom inside the stalk, so that the stalk reaches the bottom border like in a photo.
 
 use super::fragment::{Axis, End};
-use super::io::Particles;
+use super::io::ParticleSnapshot;
 use super::raster::{self, Coverage, Disc};
 use crate::error::{Error, Result};
 
@@ -77,7 +77,7 @@ pub struct View {
 /// Projects particles `sel` of `p` to discs in the view plane (metres): (u, s, r), with s up
 /// (towards the cut face) and u across.
 pub fn project(
-    p: &Particles,
+    p: &ParticleSnapshot,
     sel: &[usize],
     axis: Axis,
     base: End,
@@ -102,7 +102,7 @@ pub fn project(
 
 /// Renders particles `sel` of `p` seen from the side.
 pub fn render(
-    p: &Particles,
+    p: &ParticleSnapshot,
     sel: &[usize],
     axis: Axis,
     base: End,

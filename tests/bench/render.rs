@@ -125,7 +125,7 @@ fn main() {
 }
 
 /// The stages of one face, single-threaded (medians of 9).
-fn phases(p: &cutface::render::Particles, photo: &image::DynamicImage) {
+fn phases(p: &cutface::render::ParticleSnapshot, photo: &image::DynamicImage) {
     use cutface::render::{self, Axis, FragmentParams, ViewParams};
     use cutface::synth::appearance::Plate;
     let med = |f: &mut dyn FnMut()| common::median((0..9).map(|_| ms(f)).collect());

@@ -3,14 +3,14 @@
 
 use crate::util;
 use cutface::render::io::{self, Format, LengthUnit, ReadOptions, TimestepSel};
-use cutface::render::{ParticleId, Particles};
+use cutface::render::{FileId, ParticleSnapshot};
 use std::path::{Path, PathBuf};
 
 fn fx(name: &str) -> PathBuf {
     util::fixtures().join("formats").join(name)
 }
 
-fn read(name: &str, opts: &ReadOptions) -> Vec<Particles> {
+fn read(name: &str, opts: &ReadOptions) -> Vec<ParticleSnapshot> {
     io::read_particles(&fx(name), opts).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
@@ -18,8 +18,8 @@ fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-12 + 1e-9 * b.abs()
 }
 
-fn ids(v: &[u64]) -> Vec<ParticleId> {
-    v.iter().map(|&i| ParticleId(i)).collect()
+fn ids(v: &[u64]) -> Vec<FileId> {
+    v.iter().map(|&i| FileId(i)).collect()
 }
 
 #[test]
@@ -76,11 +76,11 @@ fn lammps_scaled_coordinates_and_shuffled_rows() {
     let p = &io::read_particles(&f, &ReadOptions::default()).unwrap()[0];
     assert_eq!(p.ids, ids(&[3, 2, 1]));
     let by_id = p.index_of();
-    let q = |id: u64| p.positions[by_id[&ParticleId(id)]];
+    let q = |id: u64| p.positions[by_id[&FileId(id)]];
     assert!((q(3)[1] - 4.8e-4).abs() < 1e-12);
     assert!((q(2)[0] - 4.900788e-4).abs() < 1e-12);
     assert!((q(1)[0] - -7.884e-8).abs() < 1e-14); // −2e-3 + 0.49998029 × 4e-3
-    assert_eq!(p.radii[by_id[&ParticleId(3)]], 2.25e-4);
+    assert_eq!(p.radii[by_id[&FileId(3)]], 2.25e-4);
 }
 
 #[test]
@@ -131,10 +131,7 @@ fn lammps_dump_local_pairs_by_compute_columns() {
     )
     .unwrap();
     assert_eq!(b.len(), 1);
-    assert_eq!(
-        (b[0].a, b[0].b, b[0].intact),
-        (ParticleId(1), ParticleId(2), true)
-    );
+    assert_eq!((b[0].a, b[0].b, b[0].intact), (FileId(1), FileId(2), true));
     // Timestep 0 has no bonds snapshot.
     let o = ReadOptions {
         timestep: TimestepSel::Step(0),

@@ -173,11 +173,11 @@ pub fn touching(s: &[Sphere], tol: f64) -> Vec<(usize, usize)> {
     out
 }
 
-/// As `cutface::render::Particles`.
-pub fn particles(s: &[Sphere]) -> cutface::render::Particles {
-    cutface::render::Particles {
+/// As `cutface::render::ParticleSnapshot`.
+pub fn particles(s: &[Sphere]) -> cutface::render::ParticleSnapshot {
+    cutface::render::ParticleSnapshot {
         ids: (0..s.len() as u64)
-            .map(|i| cutface::render::ParticleId(i + 1))
+            .map(|i| cutface::render::FileId(i + 1))
             .collect(),
         positions: s.iter().map(|p| p.c).collect(),
         radii: s.iter().map(|p| p.r).collect(),

@@ -15,7 +15,7 @@ use crate::sim::{names, System};
 /// The particles of `sys` as the renderer reads them, with their intact bonds; particles that
 /// left the domain or lie beyond the stalk's ends (flung debris) are left out, so the clamped
 /// ends are where the renderer looks for them.
-pub fn render_particles(sys: &System, stalk: &StalkGeometry) -> render::Particles {
+pub fn render_particles(sys: &System, stalk: &StalkGeometry) -> render::ParticleSnapshot {
     let p = &sys.particles;
     let lost: std::collections::HashSet<usize> = sys.lost.iter().map(|i| i.idx()).collect();
     let keep: Vec<usize> = (0..p.len())
@@ -38,13 +38,13 @@ pub fn render_particles(sys: &System, stalk: &StalkGeometry) -> render::Particle
             s.intact && index[l.i as usize] != usize::MAX && index[l.j as usize] != usize::MAX
         })
         .map(|(l, _)| render::Bond {
-            a: render::ParticleId(p.tag[l.i as usize]),
-            b: render::ParticleId(p.tag[l.j as usize]),
+            a: render::FileId(p.tag[l.i as usize]),
+            b: render::FileId(p.tag[l.j as usize]),
             intact: true,
         })
         .collect();
-    render::Particles {
-        ids: keep.iter().map(|&i| render::ParticleId(p.tag[i])).collect(),
+    render::ParticleSnapshot {
+        ids: keep.iter().map(|&i| render::FileId(p.tag[i])).collect(),
         positions: keep.iter().map(|&i| p.pos[i].to_array()).collect(),
         radii: keep.iter().map(|&i| p.radius[i]).collect(),
         types: Some(keep.iter().map(|&i| p.material[i] as i64 + 1).collect()),

@@ -20,6 +20,7 @@ use serde::Serialize;
 
 use crate::sim::BreakMode;
 use crate::sim::System;
+use crate::union_find::UnionFind;
 
 /// The fracture classes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -121,32 +122,9 @@ pub struct Fracture {
     pub zones: Zones,
 }
 
-/// Union–find over particle indices.
-pub(crate) struct Dsu(Vec<u32>);
-
-impl Dsu {
-    pub(crate) fn new(n: usize) -> Dsu {
-        Dsu((0..n as u32).collect())
-    }
-    pub(crate) fn find(&mut self, mut i: usize) -> usize {
-        while self.0[i] as usize != i {
-            let p = self.0[i] as usize;
-            self.0[i] = self.0[p];
-            i = self.0[i] as usize;
-        }
-        i
-    }
-    fn union(&mut self, a: usize, b: usize) {
-        let (a, b) = (self.find(a), self.find(b));
-        if a != b {
-            self.0[a.max(b)] = a.min(b) as u32;
-        }
-    }
-}
-
 /// The fragments of the intact-bond graph.
-pub(crate) fn fragments(sys: &System) -> Dsu {
-    let mut g = Dsu::new(sys.particles.len());
+pub(crate) fn fragments(sys: &System) -> UnionFind {
+    let mut g = UnionFind::new(sys.particles.len());
     for (l, s) in sys.bonds.links.iter().zip(&sys.bonds.state) {
         if s.intact {
             g.union(l.i as usize, l.j as usize);

@@ -7,7 +7,7 @@
 
 use super::text::{f64_at, i64_at, id_at};
 use super::units::{parse_length, UnitSource};
-use super::{ParticleId, Particles, RawSnapshot, TimestepSel};
+use super::{FileId, ParticleSnapshot, RawSnapshot, TimestepSel};
 use crate::error::{Error, Result};
 use std::path::Path;
 
@@ -238,7 +238,7 @@ pub(crate) fn parse(
     let lf = |c: &Col| c.factor.unwrap_or(1.0);
     let ncols = headers.len();
     // Snapshots in order of first appearance of their time.
-    let mut snaps: Vec<(Option<f64>, Particles, Vec<String>)> = Vec::new();
+    let mut snaps: Vec<(Option<f64>, ParticleSnapshot, Vec<String>)> = Vec::new();
     for (i, l) in lines.iter().enumerate().skip(hl + 1) {
         let ln = i + 1;
         if l.trim().is_empty() {
@@ -261,9 +261,9 @@ pub(crate) fn parse(
             None => {
                 snaps.push((
                     t,
-                    Particles {
+                    ParticleSnapshot {
                         time_s: t,
-                        ..Particles::default()
+                        ..ParticleSnapshot::default()
                     },
                     Vec::new(),
                 ));
@@ -272,7 +272,7 @@ pub(crate) fn parse(
         };
         let (_, p, type_names) = &mut snaps[k];
         p.ids
-            .push(ParticleId(id_at(path, ln, &id.header, cells[id.idx])?));
+            .push(FileId(id_at(path, ln, &id.header, cells[id.idx])?));
         p.positions.push([
             f64_at(path, ln, &x.header, cells[x.idx])? * lf(&x),
             f64_at(path, ln, &y.header, cells[y.idx])? * lf(&y),

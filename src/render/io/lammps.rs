@@ -9,7 +9,7 @@
 
 use super::text::{f64_at, i64_at, id_at};
 use super::units::{lammps_style, UnitSource};
-use super::{ParticleId, Particles, RawSnapshot, TimestepSel};
+use super::{FileId, ParticleSnapshot, RawSnapshot, TimestepSel};
 use crate::error::{Error, Result};
 use std::path::Path;
 
@@ -393,12 +393,12 @@ fn snapshot(path: &Path, lines: &[&str], b: &Block) -> Result<RawSnapshot> {
     let tcol = col(&["type"]);
     let vcol: Option<Vec<usize>> = ["vx", "vy", "vz"].iter().map(|n| col(&[n])).collect();
     let nc = b.columns.len();
-    let mut p = Particles {
+    let mut p = ParticleSnapshot {
         timestep: b.timestep,
         time_s: b.time,
         types: tcol.map(|_| Vec::with_capacity(b.count)),
         velocities: vcol.as_ref().map(|_| Vec::with_capacity(b.count)),
-        ..Particles::default()
+        ..ParticleSnapshot::default()
     };
     let mut toks: Vec<&str> = Vec::with_capacity(nc);
     let mut seen = std::collections::HashSet::with_capacity(b.count);
@@ -417,7 +417,7 @@ fn snapshot(path: &Path, lines: &[&str], b: &Block) -> Result<RawSnapshot> {
             ));
         }
         let name = |c: usize| b.columns[c].as_str();
-        let pid = ParticleId(id_at(path, ln, "id", toks[id])?);
+        let pid = FileId(id_at(path, ln, "id", toks[id])?);
         if !seen.insert(pid) {
             return Err(Error::parse(
                 path,

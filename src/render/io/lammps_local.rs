@@ -10,7 +10,7 @@
 
 use super::lammps::{blocks, Block};
 use super::text::{f64_at, id_at};
-use super::{Bond, ParticleId};
+use super::{Bond, FileId};
 use crate::error::{Error, Result};
 use std::path::Path;
 
@@ -107,8 +107,8 @@ pub(crate) fn parse(
                 format!("{} values, but `ITEM: ENTRIES` names {nc} columns", t.len()),
             ));
         }
-        let a = ParticleId(id_at(path, ln, &b.columns[ia], t[ia])?);
-        let c = ParticleId(id_at(path, ln, &b.columns[ib], t[ib])?);
+        let a = FileId(id_at(path, ln, &b.columns[ia], t[ia])?);
+        let c = FileId(id_at(path, ln, &b.columns[ib], t[ib])?);
         let ok = if let Some(j) = broken {
             f64_at(path, ln, "broken", t[j])? == 0.0
         } else if let Some(j) = intact {

@@ -27,15 +27,15 @@ use std::path::Path;
 /// A particle's id as written in the file (LAMMPS `id`, EDEM `ID`; the 0-based row/point index
 /// for formats without ids: Yade, VTK and VTP files without an `id` array).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct ParticleId(pub u64);
+pub struct FileId(pub u64);
 
 /// A bond (or contact) between two particles.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Bond {
     /// One end.
-    pub a: ParticleId,
+    pub a: FileId,
     /// The other end.
-    pub b: ParticleId,
+    pub b: FileId,
     /// `false` for a broken bond (kept in some outputs with a flag); only intact bonds connect.
     pub intact: bool,
 }
@@ -43,9 +43,9 @@ pub struct Bond {
 /// One snapshot of particles. All lengths in metres, velocities in m/s where the file's unit
 /// system is known (else in file length units per second).
 #[derive(Debug, Clone, Default, PartialEq)]
-pub struct Particles {
+pub struct ParticleSnapshot {
     /// Ids, one per particle, unique.
-    pub ids: Vec<ParticleId>,
+    pub ids: Vec<FileId>,
     /// Centres (m).
     pub positions: Vec<[f64; 3]>,
     /// Radii (m), all > 0.
@@ -64,7 +64,7 @@ pub struct Particles {
     pub time_s: Option<f64>,
 }
 
-impl Particles {
+impl ParticleSnapshot {
     /// Number of particles.
     pub fn len(&self) -> usize {
         self.ids.len()
@@ -74,7 +74,7 @@ impl Particles {
         self.ids.is_empty()
     }
     /// Map from id to index.
-    pub fn index_of(&self) -> HashMap<ParticleId, usize> {
+    pub fn index_of(&self) -> HashMap<FileId, usize> {
         self.ids
             .iter()
             .enumerate()
@@ -83,16 +83,16 @@ impl Particles {
     }
     /// The particles at `keep` (indices, in the order given); bonds are kept when both ends
     /// are kept.
-    pub fn subset(&self, keep: &[usize]) -> Particles {
-        let ids: Vec<ParticleId> = keep.iter().map(|&i| self.ids[i]).collect();
+    pub fn subset(&self, keep: &[usize]) -> ParticleSnapshot {
+        let ids: Vec<FileId> = keep.iter().map(|&i| self.ids[i]).collect();
         let bonds = self.bonds.as_ref().map(|bs| {
-            let set: std::collections::HashSet<ParticleId> = ids.iter().copied().collect();
+            let set: std::collections::HashSet<FileId> = ids.iter().copied().collect();
             bs.iter()
                 .filter(|b| set.contains(&b.a) && set.contains(&b.b))
                 .copied()
                 .collect()
         });
-        Particles {
+        ParticleSnapshot {
             positions: keep.iter().map(|&i| self.positions[i]).collect(),
             radii: keep.iter().map(|&i| self.radii[i]).collect(),
             types: self
@@ -256,7 +256,7 @@ pub struct ReadOptions {
 /// A snapshot as a reader returns it, in the file's length unit.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct RawSnapshot {
-    pub particles: Particles,
+    pub particles: ParticleSnapshot,
     /// Factor to metres stated by the file, with the unit's name.
     pub unit: UnitSource,
 }
@@ -274,7 +274,7 @@ pub(crate) struct RawSnapshot {
 /// # Ok(())
 /// # }
 /// ```
-pub fn read_particles(path: &Path, opts: &ReadOptions) -> Result<Vec<Particles>> {
+pub fn read_particles(path: &Path, opts: &ReadOptions) -> Result<Vec<ParticleSnapshot>> {
     let text = read_text(path)?;
     let format = match opts.format {
         Some(f) => f,
@@ -321,7 +321,11 @@ pub fn read_particles(path: &Path, opts: &ReadOptions) -> Result<Vec<Particles>>
 
 /// Reads the bonds of `particles` from a bonds file (`dump local`, or a VTK/VTP file with
 /// lines). A `dump local` file with several snapshots must have one at the particles' time step.
-pub fn read_bonds(path: &Path, opts: &ReadOptions, particles: &Particles) -> Result<Vec<Bond>> {
+pub fn read_bonds(
+    path: &Path,
+    opts: &ReadOptions,
+    particles: &ParticleSnapshot,
+) -> Result<Vec<Bond>> {
     let text = read_text(path)?;
     let format = match opts.format {
         Some(Format::LammpsLocal) | None => match Format::detect(path, &text) {
@@ -358,7 +362,11 @@ pub fn read_bonds(path: &Path, opts: &ReadOptions, particles: &Particles) -> Res
 }
 
 /// Checks that every bond names particles of the snapshot.
-fn check_bond_ids(path: &Path, bonds: Vec<Bond>, particles: &Particles) -> Result<Vec<Bond>> {
+fn check_bond_ids(
+    path: &Path,
+    bonds: Vec<Bond>,
+    particles: &ParticleSnapshot,
+) -> Result<Vec<Bond>> {
     let idx = particles.index_of();
     for b in &bonds {
         for id in [b.a, b.b] {
@@ -382,8 +390,8 @@ fn check_bond_ids(path: &Path, bonds: Vec<Bond>, particles: &Particles) -> Resul
 pub(crate) fn match_points(
     path: &Path,
     pts: &[[f64; 3]],
-    particles: &Particles,
-) -> Result<Vec<ParticleId>> {
+    particles: &ParticleSnapshot,
+) -> Result<Vec<FileId>> {
     let rmax = particles.radii.iter().copied().fold(0.0, f64::max);
     let grid = crate::render::grid::Grid::new(&particles.positions, rmax.max(1e-12));
     pts.iter()
@@ -428,7 +436,12 @@ fn read_text(path: &Path) -> Result<String> {
 pub const PLAUSIBLE_RADIUS_M: (f64, f64) = (1e-6, 1e-2);
 
 /// Checks ids are unique, radii positive, and the median radius plausible.
-fn check(path: &Path, p: &Particles, unit: &UnitSource, flag: Option<LengthUnit>) -> Result<()> {
+fn check(
+    path: &Path,
+    p: &ParticleSnapshot,
+    unit: &UnitSource,
+    flag: Option<LengthUnit>,
+) -> Result<()> {
     if p.is_empty() {
         return Err(Error::parse(path, None, "the snapshot has no particles"));
     }

@@ -3,7 +3,7 @@
 //! (`for i in O.interactions: print(i.id1, i.id2)`). Blank lines and `#` comments are skipped;
 //! a first line whose first two fields are not both integers is a header (`id1 id2`).
 
-use super::{Bond, ParticleId};
+use super::{Bond, FileId};
 use crate::error::{Error, Result};
 use std::path::Path;
 
@@ -41,8 +41,8 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<Bond>> {
             Some((a, b)) => {
                 seen_data = true;
                 out.push(Bond {
-                    a: ParticleId(a),
-                    b: ParticleId(b),
+                    a: FileId(a),
+                    b: FileId(b),
                     intact: true,
                 });
             }
@@ -74,7 +74,7 @@ mod tests {
         let a = parse(p, "0 1\n1 2\n").unwrap();
         let b = parse(p, "# intact bonds\nid1 id2\n0 1\n\n1 2 0.5\n").unwrap();
         assert_eq!(a, b);
-        assert_eq!(a[1].b, ParticleId(2));
+        assert_eq!(a[1].b, FileId(2));
         assert!(looks_like_pairs("id1 id2\n0 1\n"));
         assert!(looks_like_pairs("0\t1\n"));
         assert!(!looks_like_pairs("ID,X,Y\n1,2,3\n"));

@@ -10,7 +10,7 @@
 
 use super::text::{f64_at, i64_at, id_at};
 use super::units::UnitSource;
-use super::{Bond, LengthUnit, ParticleId, Particles, RawSnapshot};
+use super::{Bond, FileId, LengthUnit, ParticleSnapshot, RawSnapshot};
 use crate::error::{Error, Result};
 use std::path::Path;
 
@@ -56,6 +56,36 @@ fn find<'b, 'a>(arrs: &'b [Array<'a>], names: &[&str]) -> Option<&'b Array<'a>> 
 }
 
 impl<'a> Mesh<'a> {
+    /// The points as a snapshot, their two-point line cells as bonds (file length units);
+    /// shared by the legacy VTK and the VTP reader, which differ only in how they find the
+    /// arrays.
+    pub fn snapshot(&self, path: &Path) -> Result<RawSnapshot> {
+        let mut p = self.particles(path)?;
+        if !self.lines.is_empty() {
+            let lb = self.line_bonds(path)?;
+            let n = p.len();
+            if let Some(&(a, b, _)) = lb.iter().find(|&&(a, b, _)| a >= n || b >= n) {
+                return Err(Error::parse(
+                    path,
+                    None,
+                    format!("a bond line names point {} beyond the {n} points", a.max(b)),
+                ));
+            }
+            p.bonds = Some(
+                lb.into_iter()
+                    .map(|(a, b, intact)| Bond {
+                        a: p.ids[a],
+                        b: p.ids[b],
+                        intact,
+                    })
+                    .collect(),
+            );
+        }
+        Ok(RawSnapshot {
+            particles: p,
+            unit: UnitSource::Unspecified,
+        })
+    }
     fn point_positions(&self, path: &Path) -> Result<Vec<[f64; 3]>> {
         let pts = self
             .points
@@ -66,7 +96,7 @@ impl<'a> Mesh<'a> {
     }
 
     /// The points as particles (file length units).
-    pub fn particles(&self, path: &Path) -> Result<Particles> {
+    pub fn particles(&self, path: &Path) -> Result<ParticleSnapshot> {
         let positions = self.point_positions(path)?;
         let n = positions.len();
         let sized = |a: &Array, ncomp: usize| -> Result<()> {
@@ -120,10 +150,10 @@ impl<'a> Mesh<'a> {
                 sized(a, 1)?;
                 a.toks
                     .iter()
-                    .map(|(t, l)| id_at(path, *l, "id", t).map(ParticleId))
+                    .map(|(t, l)| id_at(path, *l, "id", t).map(FileId))
                     .collect::<Result<Vec<_>>>()?
             }
-            None => (0..n as u64).map(ParticleId).collect(),
+            None => (0..n as u64).map(FileId).collect(),
         };
         let types = match find(&self.point_data, &["type"]) {
             Some(a) => {
@@ -145,13 +175,13 @@ impl<'a> Mesh<'a> {
             }
             _ => None,
         };
-        Ok(Particles {
+        Ok(ParticleSnapshot {
             ids,
             positions,
             radii,
             types,
             velocities,
-            ..Particles::default()
+            ..ParticleSnapshot::default()
         })
     }
 
@@ -193,7 +223,12 @@ impl<'a> Mesh<'a> {
 
     /// Bonds of `particles` from this file's lines: ends mapped by the file's `id` array, else
     /// by matching point positions to particle centres.
-    pub fn bonds_for(&self, path: &Path, particles: &Particles, factor: f64) -> Result<Vec<Bond>> {
+    pub fn bonds_for(
+        &self,
+        path: &Path,
+        particles: &ParticleSnapshot,
+        factor: f64,
+    ) -> Result<Vec<Bond>> {
         let lb = self.line_bonds(path)?;
         if lb.is_empty() {
             return Err(Error::parse(
@@ -202,11 +237,11 @@ impl<'a> Mesh<'a> {
                 "no two-point line cells (bonds) in the file",
             ));
         }
-        let ids: Vec<ParticleId> = match find(&self.point_data, &["id"]) {
+        let ids: Vec<FileId> = match find(&self.point_data, &["id"]) {
             Some(a) => a
                 .toks
                 .iter()
-                .map(|(t, l)| id_at(path, *l, "id", t).map(ParticleId))
+                .map(|(t, l)| id_at(path, *l, "id", t).map(FileId))
                 .collect::<Result<Vec<_>>>()?,
             None => {
                 let pts: Vec<[f64; 3]> = self
@@ -629,41 +664,15 @@ pub(crate) fn mesh<'a>(path: &Path, text: &'a str) -> Result<Mesh<'a>> {
 
 /// Parses a legacy VTK particle file (file length units).
 pub(crate) fn parse(path: &Path, text: &str) -> Result<RawSnapshot> {
-    let m = mesh(path, text)?;
-    let mut p = m.particles(path)?;
-    if !m.lines.is_empty() {
-        let lb = m.line_bonds(path)?;
-        let n = p.len();
-        if let Some(&(a, b, _)) = lb.iter().find(|&&(a, b, _)| a >= n || b >= n) {
-            return Err(Error::parse(
-                path,
-                None,
-                format!("a bond line names point {} beyond the {n} points", a.max(b)),
-            ));
-        }
-        p.bonds = Some(
-            lb.into_iter()
-                .map(|(a, b, intact)| Bond {
-                    a: p.ids[a],
-                    b: p.ids[b],
-                    intact,
-                })
-                .collect(),
-        );
-    }
-    Ok(RawSnapshot {
-        particles: p,
-        unit: UnitSource::Unspecified,
-    })
+    mesh(path, text)?.snapshot(path)
 }
 
 /// Bonds from a legacy VTK file's lines.
 pub(crate) fn parse_bonds(
     path: &Path,
     text: &str,
-    particles: &Particles,
+    particles: &ParticleSnapshot,
     unit: Option<LengthUnit>,
 ) -> Result<Vec<Bond>> {
-    let m = mesh(path, text)?;
-    m.bonds_for(path, particles, unit.map_or(1.0, LengthUnit::factor))
+    mesh(path, text)?.bonds_for(path, particles, unit.map_or(1.0, LengthUnit::factor))
 }

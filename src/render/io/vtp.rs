@@ -2,9 +2,8 @@
 //! `PointData`/`CellData` arrays, in one or more `Piece`s (concatenated). The same array names
 //! as the legacy reader ([`super::vtk`]); binary and appended data are not supported.
 
-use super::units::UnitSource;
 use super::vtk::{Array, Mesh};
-use super::{Bond, LengthUnit, Particles, RawSnapshot};
+use super::{Bond, LengthUnit, ParticleSnapshot, RawSnapshot};
 use crate::error::{Error, Result};
 use std::path::Path;
 
@@ -235,42 +234,16 @@ fn document<'a>(path: &Path, text: &'a str) -> Result<roxmltree::Document<'a>> {
 /// Parses a VTP particle file (file length units).
 pub(crate) fn parse(path: &Path, text: &str) -> Result<RawSnapshot> {
     let doc = document(path, text)?;
-    let m = mesh(path, &doc)?;
-    let mut p = m.particles(path)?;
-    if !m.lines.is_empty() {
-        let lb = m.line_bonds(path)?;
-        let n = p.len();
-        if let Some(&(a, b, _)) = lb.iter().find(|&&(a, b, _)| a >= n || b >= n) {
-            return Err(Error::parse(
-                path,
-                None,
-                format!("a bond line names point {} beyond the {n} points", a.max(b)),
-            ));
-        }
-        p.bonds = Some(
-            lb.into_iter()
-                .map(|(a, b, intact)| Bond {
-                    a: p.ids[a],
-                    b: p.ids[b],
-                    intact,
-                })
-                .collect(),
-        );
-    }
-    Ok(RawSnapshot {
-        particles: p,
-        unit: UnitSource::Unspecified,
-    })
+    mesh(path, &doc)?.snapshot(path)
 }
 
 /// Bonds from a VTP file's lines (e.g. `bonds_example.vtp`).
 pub(crate) fn parse_bonds(
     path: &Path,
     text: &str,
-    particles: &Particles,
+    particles: &ParticleSnapshot,
     unit: Option<LengthUnit>,
 ) -> Result<Vec<Bond>> {
     let doc = document(path, text)?;
-    let m = mesh(path, &doc)?;
-    m.bonds_for(path, particles, unit.map_or(1.0, LengthUnit::factor))
+    mesh(path, &doc)?.bonds_for(path, particles, unit.map_or(1.0, LengthUnit::factor))
 }

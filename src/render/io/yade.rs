@@ -6,7 +6,7 @@
 
 use super::text::{f64_at, i64_at, id_at};
 use super::units::UnitSource;
-use super::{ParticleId, Particles, RawSnapshot};
+use super::{FileId, ParticleSnapshot, RawSnapshot};
 use crate::error::{Error, Result};
 use std::path::Path;
 
@@ -47,7 +47,7 @@ pub(crate) fn parse(path: &Path, text: &str) -> Result<RawSnapshot> {
     .collect();
     let attrs = fmt == "x_y_z_r_attrs";
     let mut names: Option<Vec<String>> = None;
-    let mut p = Particles::default();
+    let mut p = ParticleSnapshot::default();
     let mut types = Vec::new();
     let mut vels = Vec::new();
     let mut ids_from_col = Vec::new();
@@ -104,7 +104,7 @@ pub(crate) fn parse(path: &Path, text: &str) -> Result<RawSnapshot> {
         p.positions.push(q);
         p.radii.push(r);
         if let Some(j) = col("id") {
-            ids_from_col.push(ParticleId(id_at(path, ln, "id", t[j])?));
+            ids_from_col.push(FileId(id_at(path, ln, "id", t[j])?));
         }
         if let Some(j) = col("matId").or_else(|| col("type")) {
             types.push(i64_at(path, ln, &cols[j], t[j])?);
@@ -121,7 +121,7 @@ pub(crate) fn parse(path: &Path, text: &str) -> Result<RawSnapshot> {
     p.ids = if ids_from_col.len() == n && n > 0 {
         ids_from_col
     } else {
-        (0..n as u64).map(ParticleId).collect()
+        (0..n as u64).map(FileId).collect()
     };
     if types.len() == n && n > 0 {
         p.types = Some(types);
