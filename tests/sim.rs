@@ -458,7 +458,7 @@ fn run_ok(dir: &Path, args: &[&str]) -> std::process::Output {
 fn simulate_writes_force_summary_snapshots_and_bond_log() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = scenarios().join("shear_small.toml");
-    run_ok(
+    let o = run_ok(
         dir.path(),
         &[
             "simulate",
@@ -466,6 +466,8 @@ fn simulate_writes_force_summary_snapshots_and_bond_log() {
             cfg.to_str().unwrap(),
             "--out",
             "out",
+            "--progress-every",
+            "0",
         ],
     );
     let out = dir.path().join("out");
@@ -484,6 +486,36 @@ fn simulate_writes_force_summary_snapshots_and_bond_log() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let peak = summary["result"]["peak_force_n"].as_f64().unwrap();
     assert!(peak > 0.0);
+    // Not a terminal: progress lines on stderr (every sample with --progress-every 0), with the
+    // simulated time, the force so far and an ETA; the last names the run's peak wall force,
+    // which is at least the blade's peak (the clamps carry the same load).
+    let err = String::from_utf8_lossy(&o.stderr);
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| l.starts_with("progress: t = "))
+        .collect();
+    assert!(lines.len() >= 10, "{err}");
+    assert!(
+        lines
+            .iter()
+            .all(|l| l.contains(" N (peak ") && l.contains("ETA")),
+        "{err}"
+    );
+    let last_peak: f64 = lines
+        .last()
+        .unwrap()
+        .split("(peak ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        last_peak >= 0.99 * peak,
+        "progress peak {last_peak} vs blade peak {peak}"
+    );
     assert!(summary["result"]["particle_steps_per_s"].as_f64().unwrap() > 0.0);
     assert!(summary["result"]["timers"]["bonds"].as_f64().is_some());
     let broken = cutface::table::Table::read_csv(&out.join("broken_bonds.csv")).unwrap();

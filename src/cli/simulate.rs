@@ -38,7 +38,8 @@ pub struct SimulateArgs {
     /// runs are skipped when the sweep is run again.
     #[arg(long)]
     sweep: Vec<String>,
-    /// Runs at a time in a sweep (default: the cores divided by the threads per run).
+    /// Runs at a time in a sweep (default: one per core, at most one per run; without
+    /// `--threads`, the cores left over go to the runs as threads).
     #[arg(long)]
     jobs: Option<usize>,
     /// Re-run finished runs of a sweep instead of skipping them.
@@ -48,6 +49,10 @@ pub struct SimulateArgs {
     /// than the machine has cores).
     #[arg(long)]
     yes: bool,
+    /// Seconds between progress lines on stderr when it is not a terminal (a log, a batch
+    /// job); on a terminal a bar is shown instead. 0 prints one at every force sample.
+    #[arg(long, default_value_t = 5.0)]
+    progress_every: f64,
     /// The section pipeline's parameters for scoring the cut faces: the same flags, defaults
     /// and meaning as `score`.
     #[command(flatten)]
@@ -66,6 +71,9 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
         .collect::<Result<_, _>>()?;
     if a.jobs == Some(0) {
         bail!("--jobs must be at least 1");
+    }
+    if !(a.progress_every >= 0.0 && a.progress_every.is_finite()) {
+        bail!("--progress-every must be a number of seconds ≥ 0");
     }
     super::util::protect(a.config.iter().map(PathBuf::as_path));
     let is_sweep = !axes.is_empty() || a.config.len() > 1;
@@ -98,7 +106,7 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
                 config.display()
             );
         }
-        return cut_once(&sf, &a.out, threads, section);
+        return cut_once(&sf, &a.out, threads, section, a.progress_every);
     }
     if a.speed_check {
         let c = experiment::speed_check(&sf.scenario, &sf.base_dir(), threads)?;
@@ -125,22 +133,8 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
         });
     }
     let mut prep = experiment::prepare(&sf.scenario, &sf.base_dir())?;
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new(1_000_000);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{elapsed_precise} [{wide_bar}] {msg} ETA {eta}",
-            )
-            .expect("valid template"),
-        );
-        b
-    });
-    let mut cb = |t: f64, end: f64| {
-        if let Some(b) = &bar {
-            b.set_position((1e6 * t / end).min(1e6) as u64);
-            b.set_message(format!("t = {:.3} ms / {:.3} ms", 1e3 * t, 1e3 * end));
-        }
-    };
+    let mut reporter = Reporter::new(a.progress_every);
+    let mut cb = |p: &experiment::Progress| reporter.update(p);
     let mut opts = RunOptions::from_scenario(&sf.scenario);
     opts.threads = threads;
     opts.snapshot_dir = Some(&a.out);
@@ -156,9 +150,8 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
         threads
     );
     let r = experiment::run(&mut prep, opts)?;
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
+    drop(cb);
+    reporter.finish();
     experiment::write_results(&a.out, &sf.scenario, &prep, &r)?;
     println!(
         "peak force {:.3} N at travel {:.4} mm (t = {:.3} ms); bonds broken {} of {} ({} tensile, {} shear)",
@@ -191,17 +184,58 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
     }
 }
 
-fn progress_bar() -> Option<indicatif::ProgressBar> {
-    std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new(1_000_000);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{elapsed_precise} [{wide_bar}] {msg} ETA {eta}",
-            )
-            .expect("valid template"),
-        );
-        b
-    })
+/// A long run's progress on stderr: a bar on a terminal; otherwise (a log, a batch job) one
+/// line every few seconds. Either shows the simulated time, the force so far and an ETA.
+struct Reporter {
+    bar: Option<indicatif::ProgressBar>,
+    /// When the last line was printed (`None`: none yet).
+    last_line: Option<std::time::Instant>,
+    /// Seconds between lines when stderr is not a terminal.
+    every_s: f64,
+}
+
+impl Reporter {
+    fn new(every_s: f64) -> Reporter {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let b = indicatif::ProgressBar::new(1_000_000);
+            b.set_style(
+                indicatif::ProgressStyle::with_template("{elapsed_precise} [{wide_bar}] {msg}")
+                    .expect("valid template"),
+            );
+            b
+        });
+        Reporter {
+            bar,
+            last_line: None,
+            every_s,
+        }
+    }
+
+    fn update(&mut self, p: &experiment::Progress) {
+        match &self.bar {
+            Some(b) => {
+                b.set_position((1e6 * p.fraction()) as u64);
+                b.set_message(p.line());
+            }
+            None => {
+                // The first line after `every_s`, then one every `every_s`.
+                let due = match self.last_line {
+                    Some(t) => t.elapsed().as_secs_f64() >= self.every_s,
+                    None => p.wall_s >= self.every_s,
+                };
+                if due {
+                    self.last_line = Some(std::time::Instant::now());
+                    eprintln!("progress: {}", p.line());
+                }
+            }
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
 }
 
 fn cell<'a>(row: &'a [(String, String)], k: &str) -> &'a str {
@@ -217,19 +251,15 @@ fn cut_once(
     out: &std::path::Path,
     threads: usize,
     section: Params,
+    progress_every: f64,
 ) -> anyhow::Result<ExitCode> {
     let name = sf
         .path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "cut".into());
-    let bar = progress_bar();
-    let mut cb = |t: f64, end: f64| {
-        if let Some(b) = &bar {
-            b.set_position((1e6 * t / end).min(1e6) as u64);
-            b.set_message(format!("t = {:.3} ms / {:.3} ms", 1e3 * t, 1e3 * end));
-        }
-    };
+    let mut reporter = Reporter::new(progress_every);
+    let mut cb = |p: &experiment::Progress| reporter.update(p);
     let conditions = cut::conditions(&sf.scenario);
     eprintln!("{}: cutting test, {} thread(s)", sf.path.display(), threads);
     let o = cut::run_case(
@@ -244,9 +274,8 @@ fn cut_once(
             progress: Some(&mut cb),
         },
     )?;
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
+    drop(cb);
+    reporter.finish();
     let r = &o.result;
     println!(
         "{} tool, {} particles, {} bonds, dt = {:.3e} s: peak radial {:.3} N, tangential {:.3} N, resultant {:.3} N at {:.3} ms after contact; energy {:.4} J",
@@ -307,9 +336,11 @@ fn sweep(a: &SimulateArgs, axes: &[SweepAxis], section: Params) -> anyhow::Resul
         .map(|p| ScenarioFile::load(p))
         .collect::<Result<Vec<_>, _>>()?;
     let cases = sw::expand(&configs, axes)?;
-    let threads = a.threads.unwrap_or(1);
+    // Use the machine: by default as many runs at a time as there are cores (or runs), and
+    // the cores left over go to the runs as threads (one run on 2 cores gets 2 threads). The
+    // engine's results do not depend on the thread count.
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let jobs = a.jobs.unwrap_or((cores / threads).max(1));
+    let (jobs, threads) = sweep_shares(a.jobs, a.threads, cores, cases.len());
     let mut total_s = 0.0;
     for c in &cases {
         let base = c
@@ -405,5 +436,43 @@ fn yes_flag(e: cutface::Error) -> anyhow::Error {
             anyhow::anyhow!("{msg} (pass --yes)")
         }
         e => e.into(),
+    }
+}
+
+/// Runs at a time and threads per run for a sweep of `runs` runs on `cores` cores: what the
+/// user gave, and the rest so the machine is used — one run per core at most one per run, and
+/// the cores left over as threads (one run on 2 cores gets 2 threads).
+fn sweep_shares(
+    jobs: Option<usize>,
+    threads: Option<usize>,
+    cores: usize,
+    runs: usize,
+) -> (usize, usize) {
+    let cores = cores.max(1);
+    match (jobs, threads) {
+        (Some(j), Some(t)) => (j, t),
+        (Some(j), None) => (j, (cores / j.min(runs).max(1)).max(1)),
+        (None, Some(t)) => ((cores / t).max(1), t),
+        (None, None) => {
+            let j = cores.min(runs).max(1);
+            (j, (cores / j).max(1))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sweep_shares;
+
+    #[test]
+    fn sweeps_use_the_cores() {
+        // (jobs, threads) given → (jobs, threads per run); worked by hand from the rule.
+        assert_eq!(sweep_shares(None, None, 2, 1), (1, 2)); // one run takes both cores
+        assert_eq!(sweep_shares(None, None, 2, 15), (2, 1)); // a big sweep: a run per core
+        assert_eq!(sweep_shares(None, None, 8, 3), (3, 2)); // 3 runs on 8 cores: 2 threads each
+        assert_eq!(sweep_shares(None, Some(2), 8, 15), (4, 2));
+        assert_eq!(sweep_shares(Some(1), None, 4, 15), (1, 4));
+        assert_eq!(sweep_shares(Some(3), Some(1), 4, 15), (3, 1)); // as given
+        assert_eq!(sweep_shares(None, Some(16), 2, 4), (1, 16)); // threads beyond the cores: as asked
     }
 }

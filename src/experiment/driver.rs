@@ -175,8 +175,56 @@ pub struct RunOptions<'a> {
     pub vtp: bool,
     /// Force sample interval, s.
     pub force_interval_s: f64,
-    /// Called now and then with (simulated time, planned end time).
-    pub progress: Option<&'a mut dyn FnMut(f64, f64)>,
+    /// Called at every force sample with the run's [`Progress`].
+    pub progress: Option<&'a mut dyn FnMut(&Progress)>,
+}
+
+/// Where a run stands, as a progress display shows it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    /// Simulated time so far, s.
+    pub time_s: f64,
+    /// Planned end, s (a protocol may move it).
+    pub end_s: f64,
+    /// The largest wall reaction (magnitude) at this sample, N — on a test with one loaded
+    /// tool, the force on it.
+    pub force_n: f64,
+    /// The largest such force so far, N.
+    pub peak_force_n: f64,
+    /// Wall-clock time since the run started, s.
+    pub wall_s: f64,
+}
+
+impl Progress {
+    /// The fraction done, 0–1.
+    pub fn fraction(&self) -> f64 {
+        if self.end_s > 0.0 {
+            (self.time_s / self.end_s).clamp(0.0, 1.0)
+        } else {
+            1.0
+        }
+    }
+    /// Estimated wall-clock time to the planned end, s (`None` before any progress).
+    pub fn eta_s(&self) -> Option<f64> {
+        let f = self.fraction();
+        (f > 0.0).then(|| self.wall_s * (1.0 - f) / f)
+    }
+    /// One line: `t = 1.200 / 3.000 ms (40 %), force 12.31 N (peak 20.05 N), ETA 37 s`.
+    pub fn line(&self) -> String {
+        let eta = match self.eta_s() {
+            Some(e) if e >= 120.0 => format!("{:.0} min", e / 60.0),
+            Some(e) => format!("{e:.0} s"),
+            None => "?".into(),
+        };
+        format!(
+            "t = {:.3} / {:.3} ms ({:.0} %), force {:.2} N (peak {:.2} N), ETA {eta}",
+            1e3 * self.time_s,
+            1e3 * self.end_s,
+            100.0 * self.fraction(),
+            self.force_n,
+            self.peak_force_n
+        )
+    }
 }
 
 impl<'a> RunOptions<'a> {
@@ -231,6 +279,7 @@ pub fn drive<P: Protocol>(
     let mut last_snap = sys.steps;
     let guard = EnergyGuard::new(sys);
     let (mut wall_work, mut last_sample_t) = (0.0, sys.time_s);
+    let mut peak_force = 0.0f64;
     while sys.steps < schedule.end_step {
         let every = schedule.sample_every;
         let next_sample = (sys.steps / every + 1) * every;
@@ -256,9 +305,17 @@ pub fn drive<P: Protocol>(
                 status = RunStatus::Unstable(m);
                 break;
             }
+            let force_n = walls.iter().map(|r| r.force.norm()).fold(0.0, f64::max);
+            peak_force = peak_force.max(force_n);
             let control = protocol.sample(sys, walls, &mut schedule);
             if let Some(cb) = opts.progress.as_mut() {
-                cb(sys.time_s, schedule.end_step as f64 * dt);
+                cb(&Progress {
+                    time_s: sys.time_s,
+                    end_s: schedule.end_step as f64 * dt,
+                    force_n,
+                    peak_force_n: peak_force,
+                    wall_s: t_start.elapsed().as_secs_f64(),
+                });
             }
             if control == Control::Stop {
                 break;
@@ -300,4 +357,31 @@ pub fn drive<P: Protocol>(
         status,
     };
     protocol.finish(sys, stats)
+}
+
+#[cfg(test)]
+mod progress_tests {
+    use super::Progress;
+
+    #[test]
+    fn progress_line_fraction_and_eta() {
+        // 1.2 of 3 ms simulated in 10 s of wall time: 40 %, so 15 s to go.
+        let p = Progress {
+            time_s: 1.2e-3,
+            end_s: 3e-3,
+            force_n: 12.314,
+            peak_force_n: 20.049,
+            wall_s: 10.0,
+        };
+        assert!((p.fraction() - 0.4).abs() < 1e-12);
+        assert!((p.eta_s().unwrap() - 15.0).abs() < 1e-9);
+        assert_eq!(
+            p.line(),
+            "t = 1.200 / 3.000 ms (40 %), force 12.31 N (peak 20.05 N), ETA 15 s"
+        );
+        let start = Progress { time_s: 0.0, ..p };
+        assert_eq!(start.eta_s(), None);
+        let long = Progress { wall_s: 200.0, ..p };
+        assert!(long.line().ends_with("ETA 5 min"), "{}", long.line()); // 300 s
+    }
 }

@@ -21,7 +21,7 @@ pub use calibrate::{
 };
 pub use cut::{run_cut, CutConfig, CutFixture, CutResult, FaceConfig};
 pub use driver::{
-    drive, Control, EnergyGuard, Protocol, RunOptions, RunStats, RunStatus, Schedule,
+    drive, Control, EnergyGuard, Progress, Protocol, RunOptions, RunStats, RunStatus, Schedule,
 };
 pub use scenario::{
     build_system, tool_material, BondPairConfig, BondsConfig, Built, ClampConfig, ClampEnds,

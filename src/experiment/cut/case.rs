@@ -24,8 +24,8 @@ pub struct CaseOptions<'a> {
     pub threads: usize,
     /// Section pipeline parameters (those of `cutface score`).
     pub section: section::Params,
-    /// Called now and then with (simulated time, planned end time).
-    pub progress: Option<&'a mut dyn FnMut(f64, f64)>,
+    /// Called at every force sample with the run's progress.
+    pub progress: Option<&'a mut dyn FnMut(&crate::experiment::Progress)>,
 }
 
 /// What [`run_case`] produced.
