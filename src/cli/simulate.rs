@@ -150,7 +150,6 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
         threads
     );
     let r = experiment::run(&mut prep, opts)?;
-    drop(cb);
     reporter.finish();
     experiment::write_results(&a.out, &sf.scenario, &prep, &r)?;
     println!(
@@ -274,7 +273,6 @@ fn cut_once(
             progress: Some(&mut cb),
         },
     )?;
-    drop(cb);
     reporter.finish();
     let r = &o.result;
     println!(
