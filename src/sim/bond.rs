@@ -314,6 +314,189 @@ pub fn bond_update(
     }
 }
 
+/// The particle arrays a bond stage reads.
+#[derive(Debug, Clone, Copy)]
+pub struct BondParticles<'a> {
+    /// Centres, m.
+    pub pos: &'a [Vec3],
+    /// Velocities, m/s.
+    pub vel: &'a [Vec3],
+    /// Angular velocities, rad/s.
+    pub omega: &'a [Vec3],
+    /// Radii, m.
+    pub radius: &'a [f64],
+}
+
+/// Bonds per batch of [`update_bonds`]: the batch's scratch (a few kB) stays in L1.
+const BATCH: usize = 64;
+
+/// What the middle of the update leaves for the failure check and the forces.
+#[derive(Debug, Clone, Copy, Default)]
+struct Kin {
+    n: Vec3,
+    vn: f64,
+    vt: Vec3,
+    wn: f64,
+    wb: Vec3,
+    ai: f64,
+    aj: f64,
+}
+
+/// [`bond_update`] for every bond of `links`/`states` (same order), calling
+/// `emit(k, out, state)` once per bond in ascending `k` with its state after the update (a
+/// broken bond gets the zero output).
+///
+/// The same arithmetic as [`bond_update`], operation for operation (results are bitwise
+/// equal; the test below holds it to that), but done in phases over batches of bonds: the
+/// square roots and the division — on one bond's critical path they are most of its latency —
+/// run as short independent loops the compiler vectorises, and the long middle of the update
+/// no longer waits on them, so the CPU overlaps neighbouring bonds.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn update_bonds<F: FnMut(usize, &BondOutput, &BondState)>(
+    p: BondParticles<'_>,
+    links: &[BondLink],
+    states: &mut [BondState],
+    params: &[BondParams],
+    criterion: BreakCriterion,
+    viscous: bool,
+    dt: f64,
+    mut emit: F,
+) {
+    let mut d = [Vec3::ZERO; BATCH];
+    let mut d2 = [0.0f64; BATCH];
+    let mut dist = [0.0f64; BATCH];
+    let mut inv = [0.0f64; BATCH];
+    let mut kin = [Kin::default(); BATCH];
+    let mut fs = [0.0f64; BATCH];
+    let mut mb = [0.0f64; BATCH];
+    // live: intact with a usable axis; the others emit the zero output and keep their state.
+    let mut live = [false; BATCH];
+    let mut start = 0;
+    while start < links.len() {
+        let m = BATCH.min(links.len() - start);
+        let (ls, ss) = (&links[start..start + m], &mut states[start..start + m]);
+        // 1. The axis vector and its squared length.
+        for k in 0..m {
+            let l = &ls[k];
+            d[k] = p.pos[l.j as usize] - p.pos[l.i as usize];
+            d2[k] = d[k].norm2();
+        }
+        // 2. Lengths and their inverses (vectorised).
+        for k in 0..m {
+            dist[k] = d2[k].sqrt();
+            inv[k] = 1.0 / dist[k];
+        }
+        // 3. Frame rotation of the stored shear force and bending moment, the relative
+        //    motion at the contact point, the increments; the squared norms for step 4.
+        for k in 0..m {
+            let s = &mut ss[k];
+            live[k] = s.intact && !(dist[k].is_nan() || dist[k] <= 0.0);
+            if !live[k] {
+                continue;
+            }
+            let l = &ls[k];
+            let (a, b) = (l.i as usize, l.j as usize);
+            let (w0, w1) = (p.omega[a], p.omega[b]);
+            let n = d[k] * inv[k];
+            let theta = s.axis.cross(n) + n * (0.5 * (w0 + w1).dot(n) * dt);
+            let rot = |v: Vec3| -> Vec3 {
+                let u = v + theta.cross(v);
+                u - n * u.dot(n)
+            };
+            s.shear_force = rot(s.shear_force);
+            s.bend_moment = rot(s.bend_moment);
+            s.axis = n;
+            let gap_half = 0.5 * (dist[k] - p.radius[a] - p.radius[b]);
+            let (ai, aj) = (p.radius[a] + gap_half, p.radius[b] + gap_half);
+            let v_rel = p.vel[b] - p.vel[a] - (w1 * aj + w0 * ai).cross(n);
+            let vn = v_rel.dot(n);
+            let vt = v_rel - n * vn;
+            let w_rel = w1 - w0;
+            let wn = w_rel.dot(n);
+            let wb = w_rel - n * wn;
+            let (kn_a, ks_a, ks_j, kn_i) = bond_stiffness(l.radius, &params[l.class as usize]);
+            s.normal_force += kn_a * vn * dt;
+            s.shear_force += vt * (ks_a * dt);
+            s.twist_moment += ks_j * wn * dt;
+            s.bend_moment += wb * (kn_i * dt);
+            kin[k] = Kin {
+                n,
+                vn,
+                vt,
+                wn,
+                wb,
+                ai,
+                aj,
+            };
+            fs[k] = s.shear_force.norm2();
+            mb[k] = s.bend_moment.norm2();
+        }
+        // 4. The norms (vectorised).
+        for k in 0..m {
+            fs[k] = fs[k].sqrt();
+            mb[k] = mb[k].sqrt();
+        }
+        // 5. Failure, forces and torques.
+        for k in 0..m {
+            if !live[k] {
+                emit(start + k, &BondOutput::default(), &ss[k]);
+                continue;
+            }
+            let (l, s, g) = (&ls[k], &mut ss[k], &kin[k]);
+            let pp = &params[l.class as usize];
+            let area = std::f64::consts::PI * l.radius * l.radius;
+            let (sig_a, tau_a) = match criterion {
+                BreakCriterion::Stress => (
+                    s.normal_force + 4.0 * mb[k] * l.inv_radius,
+                    fs[k] + 2.0 * s.twist_moment.abs() * l.inv_radius,
+                ),
+                BreakCriterion::Force => (s.normal_force, fs[k]),
+            };
+            let (lim_n, lim_s) = (pp.normal_strength_pa * area, pp.shear_strength_pa * area);
+            if sig_a >= lim_n || tau_a >= lim_s {
+                let mode = if sig_a / lim_n >= tau_a / lim_s {
+                    BreakMode::Tensile
+                } else {
+                    BreakMode::Shear
+                };
+                s.intact = false;
+                emit(
+                    start + k,
+                    &BondOutput {
+                        broke: Some((mode, sig_a / area, tau_a / area)),
+                        centre: p.pos[l.i as usize] + g.n * g.ai,
+                        ..BondOutput::default()
+                    },
+                    s,
+                );
+                continue;
+            }
+            let n = g.n;
+            let mut force = n * s.normal_force + s.shear_force;
+            let mut moment = n * s.twist_moment + s.bend_moment;
+            if viscous {
+                let [cn, cs, ct, cb] = l.damping;
+                force += n * (cn * g.vn) + g.vt * cs;
+                moment += n * (ct * g.wn) + g.wb * cb;
+            }
+            let nf = n.cross(force);
+            emit(
+                start + k,
+                &BondOutput {
+                    force,
+                    torque_i: nf * g.ai + moment,
+                    torque_j: nf * g.aj - moment,
+                    broke: None,
+                    centre: Vec3::ZERO,
+                },
+                s,
+            );
+        }
+        start += m;
+    }
+}
+
 /// Elastic energy stored in an intact bond, J.
 pub fn bond_energy(radius: f64, p: &BondParams, fn_: f64, fs: Vec3, mt: f64, mb: Vec3) -> f64 {
     let (a, i_b, j_b) = bond_section(radius);
@@ -327,6 +510,151 @@ pub fn bond_energy(radius: f64, p: &BondParams, fn_: f64, fs: Vec3, mt: f64, mb:
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A small deterministic generator for the equivalence test.
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
+    }
+
+    #[test]
+    fn batched_bonds_equal_the_single_bond_update_bit_for_bit() {
+        // 300 bonds (several batches and a partial one) over a jiggling chain of spheres, 40
+        // steps, both criteria, with and without dashpots; weak bonds so that some break, one
+        // pair of coincident centres and one NaN position. Reference: bond_update per bond.
+        let mut seed = 7u64;
+        let n = 120;
+        let r = 2.5e-4;
+        let mut pos: Vec<Vec3> = (0..n)
+            .map(|i| Vec3::new(i as f64 * 4.8e-4, (i % 3) as f64 * 1e-4, 0.0))
+            .collect();
+        pos[50] = pos[49];
+        pos[90] = Vec3::new(f64::NAN, 0.0, 0.0);
+        let radius = vec![r; n];
+        let mut params = vec![BondParams::default(); 2];
+        params[1].normal_strength_pa *= 1e-3;
+        params[1].shear_strength_pa *= 1e-3;
+        for criterion in [BreakCriterion::Stress, BreakCriterion::Force] {
+            for viscous in [false, true] {
+                let mut links = Vec::new();
+                for k in 0..300u32 {
+                    let i = k % (n as u32 - 3);
+                    let j = i + 1 + k % 3;
+                    links.push(BondLink::new(
+                        i,
+                        j,
+                        k % 2,
+                        r * 0.8,
+                        &params[0],
+                        [1e-7; 2],
+                        [1e-15; 2],
+                        -0.1,
+                    ));
+                }
+                let axis0 = |l: &BondLink, pos: &[Vec3]| {
+                    let d = pos[l.j as usize] - pos[l.i as usize];
+                    let nn = d.norm();
+                    if nn > 0.0 {
+                        d * (1.0 / nn)
+                    } else {
+                        Vec3::new(1.0, 0.0, 0.0)
+                    }
+                };
+                let mut a = Bonds::default();
+                for l in &links {
+                    a.push(*l, axis0(l, &pos));
+                }
+                let mut b = a.clone();
+                let mut broke = 0;
+                for _ in 0..40 {
+                    let vel: Vec<Vec3> = (0..n)
+                        .map(|_| Vec3::new(lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)) * 0.5)
+                        .collect();
+                    let omega: Vec<Vec3> = (0..n)
+                        .map(|_| Vec3::new(lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)) * 2e3)
+                        .collect();
+                    let mut want = Vec::new();
+                    for k in 0..links.len() {
+                        let l = &links[k];
+                        let s = &mut a.state[k];
+                        if !s.intact {
+                            want.push(BondOutput::default());
+                            continue;
+                        }
+                        let (i, j) = (l.i as usize, l.j as usize);
+                        let e = BondEnds {
+                            x: [pos[i], pos[j]],
+                            v: [vel[i], vel[j]],
+                            w: [omega[i], omega[j]],
+                            r: [radius[i], radius[j]],
+                        };
+                        want.push(bond_update(
+                            &e,
+                            l,
+                            &params[l.class as usize],
+                            criterion,
+                            viscous,
+                            1e-6,
+                            s,
+                        ));
+                    }
+                    let mut got = Vec::new();
+                    let bp = BondParticles {
+                        pos: &pos,
+                        vel: &vel,
+                        omega: &omega,
+                        radius: &radius,
+                    };
+                    update_bonds(
+                        bp,
+                        &links,
+                        &mut b.state,
+                        &params,
+                        criterion,
+                        viscous,
+                        1e-6,
+                        |k, o, _| {
+                            assert_eq!(k, got.len());
+                            got.push(*o);
+                        },
+                    );
+                    broke += want.iter().filter(|o| o.broke.is_some()).count();
+                    // Bitwise: compare through the bits, so NaN = NaN and -0 ≠ +0.
+                    let bits = |o: &BondOutput| {
+                        let v = [o.force, o.torque_i, o.torque_j, o.centre];
+                        (
+                            v.map(|x| x.to_array().map(f64::to_bits)),
+                            o.broke.map(|(m, s, t)| (m, s.to_bits(), t.to_bits())),
+                        )
+                    };
+                    assert_eq!(
+                        got.iter().map(bits).collect::<Vec<_>>(),
+                        want.iter().map(bits).collect::<Vec<_>>()
+                    );
+                    let sb = |s: &BondState| {
+                        (
+                            s.normal_force.to_bits(),
+                            s.twist_moment.to_bits(),
+                            [s.shear_force, s.bend_moment, s.axis]
+                                .map(|x| x.to_array().map(f64::to_bits)),
+                            s.intact,
+                        )
+                    };
+                    assert_eq!(
+                        a.state.iter().map(sb).collect::<Vec<_>>(),
+                        b.state.iter().map(sb).collect::<Vec<_>>()
+                    );
+                    for (x, v) in pos.iter_mut().zip(&vel) {
+                        *x += *v * 1e-6;
+                    }
+                }
+                assert!(broke > 0, "some bonds must break ({criterion:?})");
+                assert!(broke < links.len(), "not all");
+            }
+        }
+    }
 
     #[test]
     fn section_properties() {

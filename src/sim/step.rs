@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
-use super::bond::{bond_update, BondEnds, BondLink, BondState, BrokenBond};
+use super::bond::{update_bonds, BondLink, BondParticles, BondState, BrokenBond};
 use super::contact::{contact_force, ContactInput};
 use super::ids::{BondId, ParticleId, WallId};
 use super::material::MaterialTable;
@@ -24,8 +24,10 @@ use super::vec3::Vec3;
 use super::wall::{Pose, WallKey};
 use crate::error::{Error, Result};
 
-/// Pairs or bonds per parallel task.
-const PAIR_CHUNK: usize = 2048;
+/// Pairs or bonds per parallel task: small enough that two threads share the ~17k bonds of
+/// the 4.5k-particle stalk evenly (33 tasks), large enough that a task costs far more than
+/// handing it out.
+const PAIR_CHUNK: usize = 512;
 
 /// Wall time spent in each stage, and counts.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
@@ -730,46 +732,40 @@ fn bonds(
         .enumerate()
         .for_each(|(c, (((links, states), outs), breaks))| {
             breaks.clear();
-            for k in 0..links.len() {
-                let s = &mut states[k];
-                if !s.intact {
-                    outs[k] = Out3::default();
-                    continue;
-                }
-                let l = &links[k];
-                let (a, b) = (l.i as usize, l.j as usize);
-                let ends = BondEnds {
-                    x: [p.pos[a], p.pos[b]],
-                    v: [p.vel[a], p.vel[b]],
-                    w: [p.omega[a], p.omega[b]],
-                    r: [p.radius[a], p.radius[b]],
-                };
-                let o = bond_update(
-                    &ends,
-                    l,
-                    &mats.bonds[l.class as usize],
-                    crit,
-                    viscous,
-                    dt,
-                    s,
-                );
-                if let Some((mode, sigma, tau)) = o.broke {
-                    breaks.push(BrokenBond {
-                        bond: BondId((c * PAIR_CHUNK + k) as u32),
-                        particles: [ParticleId(l.i), ParticleId(l.j)],
-                        time_s: time,
-                        position: o.centre,
-                        mode,
-                        sigma_pa: sigma,
-                        tau_pa: tau,
-                        normal_force_n: s.normal_force,
-                    });
-                }
-                outs[k] = Out3 {
-                    f: o.force,
-                    t: [o.torque_i, o.torque_j],
-                };
-            }
+            let bp = BondParticles {
+                pos: &p.pos,
+                vel: &p.vel,
+                omega: &p.omega,
+                radius: &p.radius,
+            };
+            update_bonds(
+                bp,
+                links,
+                states,
+                &mats.bonds,
+                crit,
+                viscous,
+                dt,
+                |k, o, st| {
+                    if let Some((mode, sigma, tau)) = o.broke {
+                        let l = &links[k];
+                        breaks.push(BrokenBond {
+                            bond: BondId((c * PAIR_CHUNK + k) as u32),
+                            particles: [ParticleId(l.i), ParticleId(l.j)],
+                            time_s: time,
+                            position: o.centre,
+                            mode,
+                            sigma_pa: sigma,
+                            tau_pa: tau,
+                            normal_force_n: st.normal_force,
+                        });
+                    }
+                    outs[k] = Out3 {
+                        f: o.force,
+                        t: [o.torque_i, o.torque_j],
+                    };
+                },
+            );
         });
 }
 

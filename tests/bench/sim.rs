@@ -119,6 +119,113 @@ fn fmt_rates(v: &[f64]) -> String {
     format!("[{}]", v.join(", "))
 }
 
+/// 1 and 2 threads while another process keeps one core busy (a shell busy loop, as a second
+/// job on the machine would): the issue asks that 2 threads stay faster than 1 then.
+/// BENCH_LOADED=0 skips it.
+fn loaded(sys: &System, steps: u64, repeats: usize) {
+    if common::env_or::<f64>("BENCH_LOADED", 1.0) == 0.0 {
+        return;
+    }
+    let mut hog = match Command::new("sh")
+        .args(["-c", "while :; do :; done"])
+        .spawn()
+    {
+        Ok(c) => c,
+        Err(e) => {
+            println!("loaded machine: cannot start the competing load ({e}): skipped");
+            return;
+        }
+    };
+    let n = sys.particles.len();
+    let mut rates = [Vec::new(), Vec::new()];
+    for _ in 0..repeats {
+        for (k, threads) in [1usize, 2].into_iter().enumerate() {
+            let mut s = sys.clone();
+            let mut st = Stepper::new(threads).unwrap();
+            let t = Instant::now();
+            st.steps(&mut s, steps).expect("finite");
+            rates[k].push(steps as f64 * n as f64 / t.elapsed().as_secs_f64());
+        }
+    }
+    let _ = hog.kill();
+    let _ = hog.wait();
+    let (r1, r2) = (
+        common::median(rates[0].clone()),
+        common::median(rates[1].clone()),
+    );
+    println!(
+        "with one core kept busy by another process: 1 thread {r1:.3e}, 2 threads {r2:.3e} particle-steps/s (ratio {:.2}: {}) {} {}",
+        r2 / r1,
+        if r2 > r1 { "2 threads faster" } else { "2 threads NOT faster" },
+        fmt_rates(&rates[0]),
+        fmt_rates(&rates[1])
+    );
+}
+
+/// Cost per particle-step against the particle count: the shear scenario's stalk made k times
+/// longer with k times the spheres (same sphere sizes, bonds, dt and fixture), 4.5k to 200k
+/// particles; each stepped BENCH_SCALE_STEPS steps from its start (blade approaching, bonds
+/// intact) at 1 and 2 threads. The memory is the growth of the resident set while the system
+/// and its stepper exist. BENCH_SCALE = the factors ("1,4,12,45"), or `none`.
+fn scaling(sf: &ScenarioFile) {
+    let spec = std::env::var("BENCH_SCALE").unwrap_or_else(|_| "1,4,12,45".into());
+    if spec == "none" {
+        return;
+    }
+    let steps = common::env_or::<f64>("BENCH_SCALE_STEPS", 300.0) as u64;
+    println!("scaling (long stalk, {steps} steps from the start at 1 and 2 threads):");
+    println!("  factor  particles   bonds    ns/particle-step (1t)  (2t)   rel. to first (1t)  memory MB  bytes/particle");
+    let mut first = None;
+    for k in spec.split(',').filter_map(|x| x.trim().parse::<f64>().ok()) {
+        let text = sf
+            .text
+            .replace(
+                "length_m = 26.0e-3",
+                &format!("length_m = {:e}", 26.0e-3 * k),
+            )
+            .replace("count = 1400", &format!("count = {}", (1400.0 * k).round()))
+            .replace("count = 1300", &format!("count = {}", (1300.0 * k).round()))
+            .replace("count = 1800", &format!("count = {}", (1800.0 * k).round()));
+        let before = common::rss_mb();
+        let scenario = match experiment::Scenario::parse(&sf.path, &text) {
+            Ok(s) => s,
+            Err(e) => {
+                println!("  {k}: {e}");
+                continue;
+            }
+        };
+        let mut s = match experiment::prepare(&scenario, &sf.base_dir()) {
+            Ok(p) => p.system,
+            Err(e) => {
+                println!("  {k}: {e}");
+                continue;
+            }
+        };
+        let n = s.particles.len();
+        let mut ns = [0.0; 2];
+        let mut mem = 0.0f64;
+        // One system stepped on (1 thread, then 2), so the memory is that of one system and
+        // its stepper.
+        for (t, threads) in [1usize, 2].into_iter().enumerate() {
+            let mut st = Stepper::new(threads).unwrap();
+            // A few steps first, so the buffers exist and the bonds are formed.
+            st.steps(&mut s, 20).expect("finite");
+            let t0 = Instant::now();
+            st.steps(&mut s, steps).expect("finite");
+            ns[t] = 1e9 * t0.elapsed().as_secs_f64() / (steps as f64 * n as f64);
+            mem = mem.max(common::rss_mb() - before);
+        }
+        let rel = ns[0] / *first.get_or_insert(ns[0]);
+        println!(
+            "  {k:<6}  {n:<10}  {:<7}  {:<22.1} {:<6.1} {rel:<19.2} {mem:<10.1} {:.0}",
+            s.bonds.len(),
+            ns[0],
+            ns[1],
+            mem * 1048576.0 / n as f64
+        );
+    }
+}
+
 fn main() {
     if std::env::args().any(|a| a == "--list") {
         return;
@@ -252,10 +359,13 @@ fn main() {
         );
     }
     println!(
-        "target ≥ 5.0e6 particle-steps/s on 2 threads: {}",
-        if r2 >= 5e6 { "met" } else { "NOT met" }
+        "target ≥ 1.0e7 particle-steps/s on 2 threads: {} ({:.2} of it)",
+        if r2 >= 1e7 { "met" } else { "MISSED" },
+        r2 / 1e7
     );
     println!("peak RSS {:.1} MB (target ≤ 100 MB)", common::peak_rss_mb());
+    loaded(&prep.system, steps, repeats);
+    scaling(&sf);
     if yade_rates.iter().all(|v| !v.is_empty()) {
         let y1 = common::median(yade_rates[0].clone());
         let y2 = common::median(yade_rates[1].clone());
