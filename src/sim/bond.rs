@@ -576,9 +576,7 @@ mod tests {
                         .map(|_| Vec3::new(lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)) * 2e3)
                         .collect();
                     let mut want = Vec::new();
-                    for k in 0..links.len() {
-                        let l = &links[k];
-                        let s = &mut a.state[k];
+                    for (l, s) in links.iter().zip(a.state.iter_mut()) {
                         if !s.intact {
                             want.push(BondOutput::default());
                             continue;
