@@ -3,11 +3,13 @@
 mod cut;
 mod fuzz;
 mod layout;
+mod plan;
 mod reliability;
 mod render;
 mod score_cli;
 mod section;
 mod sim;
+mod slurm;
 mod stats;
 mod util;
 mod validate;

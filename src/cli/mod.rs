@@ -11,6 +11,7 @@ mod forces;
 mod render;
 mod score;
 mod simulate;
+mod slurm;
 mod synth;
 mod tool;
 pub(crate) mod util;
@@ -47,6 +48,9 @@ enum Command {
     /// Run a bonded-particle DEM scenario (the shear test or the cutting test) from a TOML
     /// file; `--sweep` runs a parameter sweep of cuts.
     Simulate(simulate::SimulateArgs),
+    /// Write a sweep plan as a Slurm job array (one task per shard) plus a dependent merge
+    /// job, as one `sbatch` script.
+    Slurm(slurm::SlurmArgs),
     /// Build a cutting tool (modular or conventional, or a scenario's `[tool]`) and export it
     /// as STL.
     Tool(tool::ToolArgs),
@@ -74,5 +78,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Forces(a) => forces::run(a),
         Command::Render(a) => render::run(*a),
         Command::Tool(a) => tool::run(a),
+        Command::Slurm(a) => slurm::run(a),
     }
 }

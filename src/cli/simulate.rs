@@ -3,13 +3,13 @@
 //! sweep of cutting runs.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{bail, Context};
 use cutface::experiment;
 use cutface::experiment::cut::{self, CaseOptions};
-use cutface::experiment::sweep::{self as sw, SweepAxis, SweepOptions};
+use cutface::experiment::sweep::{self as sw, Selection, SweepAxis, SweepOptions};
 use cutface::experiment::{RunOptions, RunStatus, ScenarioFile};
 use cutface::section::Params;
 use cutface::sim::names;
@@ -19,12 +19,12 @@ use cutface::sim::names;
 pub struct SimulateArgs {
     /// Scenario file (TOML), e.g. fixtures/scenarios/shear.toml or cut.toml; repeat it to
     /// sweep several cutting scenarios together (e.g. cut.toml and cut_conventional.toml).
-    #[arg(long, required = true)]
+    #[arg(long, required_unless_present = "plan")]
     config: Vec<PathBuf>,
-    /// Output folder (created): force.csv, summary.json, broken_bonds.csv, particles.dump,
-    /// bonds.dump, particles.pvd, vtp/.
-    #[arg(long, default_value = "sim-out")]
-    out: PathBuf,
+    /// Output folder (created; default sim-out): force.csv, summary.json, broken_bonds.csv,
+    /// particles.dump, bonds.dump, particles.pvd, vtp/. A plan records its own.
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Worker threads (overrides `[simulation] threads`).
     #[arg(long)]
     threads: Option<usize>,
@@ -38,6 +38,25 @@ pub struct SimulateArgs {
     /// runs are skipped when the sweep is run again.
     #[arg(long)]
     sweep: Vec<String>,
+    /// Replicates: add the stalk's packing seed as the last sweep axis, `stalk.seed` = 1…N
+    /// (the same as `--sweep stalk.seed=1:N:1`).
+    #[arg(long)]
+    seeds: Option<u64>,
+    /// With --config: write the sweep as a plan file (its runs, fingerprints and the shared
+    /// output folder) and run nothing. Without --config: run the plan's runs (all and merge,
+    /// or --shard / --index), or --merge them.
+    #[arg(long)]
+    plan: Option<PathBuf>,
+    /// With --plan: run shard K of N (from 0): the runs whose index is K modulo N.
+    #[arg(long, conflicts_with_all = ["index", "merge"])]
+    shard: Option<String>,
+    /// With --plan: run the run of this index (from 0).
+    #[arg(long, conflicts_with = "merge")]
+    index: Option<usize>,
+    /// With --plan: build the results and scores tables and the figures from the complete
+    /// runs, and list the missing and failed ones.
+    #[arg(long)]
+    merge: bool,
     /// Runs at a time in a sweep (default: the cores divided by the threads per run).
     #[arg(long)]
     jobs: Option<usize>,
@@ -59,30 +78,54 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
         bail!("--threads must be at least 1");
     }
     let section = a.section.to_params()?;
-    let axes: Vec<SweepAxis> = a
+    let mut axes: Vec<SweepAxis> = a
         .sweep
         .iter()
         .map(|s| s.parse::<SweepAxis>())
         .collect::<Result<_, _>>()?;
+    if let Some(n) = a.seeds {
+        if n == 0 {
+            bail!("--seeds must be at least 1");
+        }
+        if axes.iter().any(|x| x.key == SEED_KEY) {
+            bail!("--seeds sweeps `{SEED_KEY}`; it is already a --sweep axis");
+        }
+        axes.push(SweepAxis {
+            key: SEED_KEY.to_string(),
+            values: (1..=n).map(|v| v as f64).collect(),
+        });
+    }
     if a.jobs == Some(0) {
         bail!("--jobs must be at least 1");
     }
     super::util::protect(a.config.iter().map(PathBuf::as_path));
-    let is_sweep = !axes.is_empty() || a.config.len() > 1;
-    if is_sweep && !a.no_resume && a.out.join("runs").is_dir() {
-        // A sweep folder is the sweep's own: run again, it skips the finished runs and
-        // rewrites its merged tables (README: resuming a sweep).
-        cutface::safe_out::check_dir(&a.out, "--out")?;
-        cutface::safe_out::own_dir(&a.out);
-    } else {
-        // Checked before the run, not after it: a finished run is never replaced by accident.
-        cutface::safe_out::check_run_dir(&a.out)?;
+    let picks = a.shard.is_some() || a.index.is_some() || a.merge;
+    if let Some(plan) = &a.plan {
+        if a.config.is_empty() {
+            return plan_run(&a, plan);
+        }
+        if picks {
+            bail!("--shard, --index and --merge run a written plan: give --plan without --config");
+        }
+        if a.speed_check {
+            bail!("--speed-check runs one shear scenario; it does not combine with --plan");
+        }
+        return write_plan(&a, &axes, section, plan);
     }
+    if picks {
+        bail!(
+            "--shard, --index and --merge need --plan PLAN.json (write one with \
+             `cutface simulate --config … --sweep … --plan PLAN.json`)"
+        );
+    }
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("sim-out"));
+    let is_sweep = !axes.is_empty() || a.config.len() > 1;
+    sweep_out_check(&out, is_sweep && !a.no_resume)?;
     if is_sweep {
         if a.speed_check {
             bail!("--speed-check runs one shear scenario; it does not combine with --sweep or several --config");
         }
-        return sweep(&a, &axes, section);
+        return sweep(&a, &out, &axes, section);
     }
     let config = a.config[0].clone();
     let sf = ScenarioFile::load(&config)?;
@@ -98,7 +141,7 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
                 config.display()
             );
         }
-        return cut_once(&sf, &a.out, threads, section);
+        return cut_once(&sf, &out, threads, section);
     }
     if a.speed_check {
         let c = experiment::speed_check(&sf.scenario, &sf.base_dir(), threads)?;
@@ -115,9 +158,9 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
                 "≥ 3 %: too fast"
             }
         );
-        std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+        std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
         let text = serde_json::to_string_pretty(&c)?;
-        cutface::table::write_atomic(&a.out.join("speed_check.json"), text.as_bytes())?;
+        cutface::table::write_atomic(&out.join("speed_check.json"), text.as_bytes())?;
         return Ok(if c.relative_change < 0.03 {
             ExitCode::SUCCESS
         } else {
@@ -143,7 +186,7 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
     };
     let mut opts = RunOptions::from_scenario(&sf.scenario);
     opts.threads = threads;
-    opts.snapshot_dir = Some(&a.out);
+    opts.snapshot_dir = Some(&out);
     opts.progress = Some(&mut cb);
     eprintln!(
         "{}: {} particles, {} bonds, {} walls, dt = {:.3e} s (limit {:.3e} s), {} thread(s)",
@@ -159,7 +202,7 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    experiment::write_results(&a.out, &sf.scenario, &prep, &r)?;
+    experiment::write_results(&out, &sf.scenario, &prep, &r)?;
     println!(
         "peak force {:.3} N at travel {:.4} mm (t = {:.3} ms); bonds broken {} of {} ({} tensile, {} shear)",
         r.peak_force_n,
@@ -175,7 +218,7 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
         r.run.steps,
         r.run.wall_s,
         r.run.particle_steps_per_s,
-        a.out.display(),
+        out.display(),
         names::FORCE_CSV,
         names::SUMMARY_JSON,
         names::BROKEN_BONDS_CSV,
@@ -299,75 +342,102 @@ fn cut_once(
     }
 }
 
-/// A sweep of cutting runs into `a.out`.
-fn sweep(a: &SimulateArgs, axes: &[SweepAxis], section: Params) -> anyhow::Result<ExitCode> {
+/// The sweep axis `--seeds` adds: the stalk's packing seed.
+const SEED_KEY: &str = "stalk.seed";
+
+/// Checks a sweep's output folder before anything runs. A folder with `runs/` is the sweep's
+/// own when `resume`: run again, it skips the finished runs and rewrites its merged tables
+/// (README: resuming a sweep). Any other must be absent or empty (or `--force`): a finished run
+/// is never replaced by accident.
+fn sweep_out_check(out: &Path, resume: bool) -> anyhow::Result<()> {
+    if resume && out.join("runs").is_dir() {
+        cutface::safe_out::check_dir(out, "--out")?;
+        cutface::safe_out::own_dir(out);
+    } else {
+        cutface::safe_out::check_run_dir(out)?;
+    }
+    Ok(())
+}
+
+/// The sweep's cases and its preflight estimate (printed; over the limits only with --yes).
+fn sweep_cases(
+    a: &SimulateArgs,
+    axes: &[SweepAxis],
+    threads: usize,
+    jobs: usize,
+) -> anyhow::Result<Vec<sw::Case>> {
     let configs = a
         .config
         .iter()
         .map(|p| ScenarioFile::load(p))
         .collect::<Result<Vec<_>, _>>()?;
+    if a.seeds.is_some() {
+        for sf in &configs {
+            if sf.scenario.geometry.is_some()
+                || sf.scenario.stalk.packing != cutface::sim::Packing::Random
+            {
+                bail!(
+                    "{}: --seeds varies `{SEED_KEY}`, the seed of the random packing, but this \
+                     scenario's stalk is {}: every seed would be the same stalk (set `[stalk] \
+                     packing = \"random\"`, or sweep `cut.face.seed` for the rendering alone)",
+                    sf.path.display(),
+                    if sf.scenario.geometry.is_some() {
+                        "read from [geometry]"
+                    } else {
+                        "packed in rings"
+                    }
+                );
+            }
+        }
+    }
     let cases = sw::expand(&configs, axes)?;
-    let threads = a.threads.unwrap_or(1);
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let jobs = a.jobs.unwrap_or((cores / threads).max(1));
     let mut total_s = 0.0;
     for c in &cases {
-        let base = c
-            .config
-            .parent()
-            .map(std::path::Path::to_path_buf)
-            .unwrap_or_default();
+        let base = c.config.parent().map(Path::to_path_buf).unwrap_or_default();
         let est = experiment::preflight(&c.scenario, &base, threads * jobs.min(cases.len()), a.yes)
             .map_err(yes_flag)
             .with_context(|| format!("sweep run {}", c.name))?;
         total_s += est.wall_s;
     }
     eprintln!(
-        "sweep estimate: {} run(s), about {:.0} s of run time in all at {} thread(s) per run",
+        "sweep estimate: {} run(s) of {} scenario file(s), about {:.0} s of run time in all at {} thread(s) per run",
         cases.len(),
+        configs.len(),
         total_s,
         threads
     );
-    eprintln!(
-        "sweep: {} run(s) of {} scenario file(s), {} at a time, {} thread(s) each; outputs in {}",
-        cases.len(),
-        configs.len(),
-        jobs.min(cases.len()),
-        threads,
-        a.out.display()
-    );
-    let report = |c: &sw::CaseReport| {
-        let r = &c.row;
-        if let Some(e) = &c.error {
-            eprintln!("[{}/{}] {}: FAILED: {e}", c.index + 1, c.total, c.name);
-        } else {
-            eprintln!(
-                "[{}/{}] {}{}: peak radial {} N, tangential {} N, resultant {} N; {}; Ra_c {} µm ({:.1} s)",
-                c.index + 1,
-                c.total,
-                c.name,
-                if c.skipped { " (finished earlier, skipped)" } else { "" },
-                short(cell(r, "peak_radial_n")),
-                short(cell(r, "peak_tangential_n")),
-                short(cell(r, "peak_resultant_n")),
-                cell(r, "fracture_mode"),
-                short(cell(r, "ra_c_um")),
-                c.wall_s
-            );
-        }
-    };
-    let rep = sw::run_sweep(
-        &cases,
-        axes,
-        &SweepOptions {
-            out: a.out.clone(),
-            jobs,
-            threads,
-            section,
-            resume: !a.no_resume,
-            on_done: Some(&report),
-        },
-    )?;
+    Ok(cases)
+}
+
+/// One progress line per finished run of a sweep.
+fn print_case(c: &sw::CaseReport) {
+    let r = &c.row;
+    if let Some(e) = &c.error {
+        eprintln!("[{}/{}] {}: FAILED: {e}", c.index + 1, c.total, c.name);
+    } else {
+        eprintln!(
+            "[{}/{}] {}{}: peak radial {} N, tangential {} N, resultant {} N; {}; Ra_c {} µm ({:.1} s)",
+            c.index + 1,
+            c.total,
+            c.name,
+            if c.skipped { " (finished earlier, skipped)" } else { "" },
+            short(cell(r, "peak_radial_n")),
+            short(cell(r, "peak_tangential_n")),
+            short(cell(r, "peak_resultant_n")),
+            cell(r, "fracture_mode"),
+            short(cell(r, "ra_c_um")),
+            c.wall_s
+        );
+    }
+}
+
+fn jobs_for(a: &SimulateArgs, threads: usize) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    a.jobs.unwrap_or((cores / threads).max(1))
+}
+
+/// The final line of a run of all the runs (a sweep, or a plan without --shard/--index).
+fn print_sweep(rep: &sw::SweepReport, out: &Path) -> ExitCode {
     let failed = rep.cases.iter().filter(|c| c.error.is_some()).count();
     let skipped = rep.cases.iter().filter(|c| c.skipped).count();
     println!(
@@ -376,15 +446,189 @@ fn sweep(a: &SimulateArgs, axes: &[SweepAxis], section: Params) -> anyhow::Resul
         skipped,
         failed,
         rep.wall_s,
-        a.out.join("results.csv").display(),
-        a.out.join("scores.csv").display(),
-        rep.figures
-            .iter()
-            .map(|p| p.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
+        out.join("results.csv").display(),
+        out.join("scores.csv").display(),
+        figure_list(&rep.figures)
+    );
+    if failed == 0 && rep.missing.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+fn figure_list(f: &[PathBuf]) -> String {
+    f.iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// A sweep of cutting runs into `out`.
+fn sweep(
+    a: &SimulateArgs,
+    out: &Path,
+    axes: &[SweepAxis],
+    section: Params,
+) -> anyhow::Result<ExitCode> {
+    let threads = a.threads.unwrap_or(1);
+    let jobs = jobs_for(a, threads);
+    let cases = sweep_cases(a, axes, threads, jobs)?;
+    eprintln!(
+        "sweep: {} run(s), {} at a time, {} thread(s) each; outputs in {}",
+        cases.len(),
+        jobs.min(cases.len()),
+        threads,
+        out.display()
+    );
+    let rep = sw::run_sweep(
+        &cases,
+        axes,
+        &SweepOptions {
+            out: out.to_path_buf(),
+            jobs,
+            threads,
+            section,
+            resume: !a.no_resume,
+            on_done: Some(&print_case),
+            ran_as: "all".into(),
+        },
+    )?;
+    Ok(print_sweep(&rep, out))
+}
+
+/// `--config … --plan FILE`: the sweep written down as a plan; nothing runs.
+fn write_plan(
+    a: &SimulateArgs,
+    axes: &[SweepAxis],
+    section: Params,
+    path: &Path,
+) -> anyhow::Result<ExitCode> {
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("sim-out"));
+    let threads = a.threads.unwrap_or(1);
+    let cases = sweep_cases(a, axes, threads, 1)?;
+    // The plan's folder is checked now, when a mistake costs nothing: later the shards own it.
+    sweep_out_check(&out, true)?;
+    let plan = sw::Plan::new(&cases, axes, &section, &out);
+    cutface::safe_out::check_dir(path.parent().unwrap_or(Path::new(".")), "--plan's folder")?;
+    cutface::table::write_atomic(path, plan.to_json()?.as_bytes())?;
+    println!(
+        "plan {}: {} run(s) (indexes 0…{}) into {}; run it with `cutface simulate --plan {} \
+         [--shard K/N | --index I]` and `--merge`, or on Slurm with `cutface slurm --plan {} --out job.sh`",
+        path.display(),
+        plan.runs.len(),
+        plan.runs.len().saturating_sub(1),
+        plan.out.display(),
+        path.display(),
+        path.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `--plan FILE` without --config: run its runs (all, a shard's, one index) or merge them.
+fn plan_run(a: &SimulateArgs, path: &Path) -> anyhow::Result<ExitCode> {
+    if !a.sweep.is_empty() || a.seeds.is_some() || a.out.is_some() {
+        bail!(
+            "{}: a plan fixes its runs and its output folder; --sweep, --seeds and --out go \
+             with --config when the plan is written",
+            path.display()
+        );
+    }
+    if a.speed_check {
+        bail!("--speed-check runs one shear scenario; it does not combine with --plan");
+    }
+    let plan = sw::Plan::read(path)?;
+    cutface::safe_out::protect(path);
+    super::util::protect(plan.runs.iter().map(|r| r.config.as_path()));
+    cutface::safe_out::check_dir(&plan.out, "the plan's `out`")?;
+    // The plan's folder is the plan's own: its shards and merges replace what they wrote.
+    cutface::safe_out::own_dir(&plan.out);
+    let cases = plan.cases();
+    if a.merge {
+        return merge(path, &plan, &cases);
+    }
+    let sel = match (&a.shard, a.index) {
+        (Some(s), _) => Selection::parse_shard(s)?,
+        (None, Some(i)) => Selection::Index(i),
+        (None, None) => Selection::All,
+    };
+    let indices = plan.select(sel)?;
+    let threads = a.threads.unwrap_or(1);
+    let jobs = jobs_for(a, threads);
+    let ran_as = match sel {
+        Selection::All => "all".to_string(),
+        Selection::Shard { k, n } => format!("shard {k}/{n}"),
+        Selection::Index(i) => format!("index {i}"),
+    };
+    eprintln!(
+        "{}: {} of {} run(s) ({ran_as}), {} at a time, {} thread(s) each; outputs in {}",
+        path.display(),
+        indices.len(),
+        plan.runs.len(),
+        jobs.min(indices.len().max(1)),
+        threads,
+        plan.out.display()
+    );
+    let opts = SweepOptions {
+        out: plan.out.clone(),
+        jobs,
+        threads,
+        section: plan.section.clone(),
+        resume: !a.no_resume,
+        on_done: Some(&print_case),
+        ran_as: ran_as.clone(),
+    };
+    if sel == Selection::All {
+        let rep = sw::run_sweep(&cases, &plan.axes, &opts)?;
+        print_missing(&rep);
+        return Ok(print_sweep(&rep, &plan.out));
+    }
+    let reps = sw::run_cases(&cases, &plan.axes, &indices, &opts)?;
+    let failed = reps.iter().filter(|c| c.error.is_some()).count();
+    let skipped = reps.iter().filter(|c| c.skipped).count();
+    println!(
+        "{ran_as}: {} run(s) ({} skipped as finished, {} failed) in {}; merge with `cutface \
+         simulate --plan {} --merge`",
+        reps.len(),
+        skipped,
+        failed,
+        plan.out.join("runs").display(),
+        path.display()
     );
     Ok(if failed == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+fn print_missing(rep: &sw::SweepReport) {
+    for n in &rep.failed {
+        eprintln!("cutface: failed run {n} (its row says why)");
+    }
+    for n in &rep.missing {
+        eprintln!("cutface: missing run {n} (not run, still running, or killed)");
+    }
+}
+
+/// `--plan FILE --merge`.
+fn merge(path: &Path, plan: &sw::Plan, cases: &[sw::Case]) -> anyhow::Result<ExitCode> {
+    let rep = sw::merge(&plan.out, cases, &plan.axes, &plan.section)?;
+    print_missing(&rep);
+    println!(
+        "merge of {}: {} of {} run(s) complete, {} failed, {} missing; results in {}, {}; \
+         status in {}; figures {}",
+        path.display(),
+        rep.complete.len(),
+        plan.runs.len(),
+        rep.failed.len(),
+        rep.missing.len(),
+        plan.out.join("results.csv").display(),
+        plan.out.join("scores.csv").display(),
+        plan.out.join("merge.json").display(),
+        figure_list(&rep.figures)
+    );
+    Ok(if rep.failed.is_empty() && rep.missing.is_empty() {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)

@@ -67,6 +67,7 @@ fn main() {
             section: cutface::section::Params::default(),
             resume: false,
             on_done: None,
+            ran_as: "all".into(),
         },
     )
     .expect("sweep");
@@ -82,8 +83,15 @@ fn main() {
     let (mut psteps, mut run_wall) = (0.0, 0.0);
     for k in 0..res.rows.len() {
         let steps = num(k, "steps");
-        let w = num(k, "wall_s");
-        let pps = num(k, "particle_steps_per_s");
+        // Timings are in their own table (the results are the same bytes on any machine).
+        let tnum = |c: &str| {
+            rep.timings
+                .get(k, c)
+                .and_then(|v| v.parse::<f64>().ok())
+                .unwrap_or(f64::NAN)
+        };
+        let w = tnum("wall_s");
+        let pps = tnum("particle_steps_per_s");
         psteps += pps * w;
         run_wall += w;
         println!(

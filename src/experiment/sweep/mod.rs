@@ -6,12 +6,23 @@
 //! when the sweep is run again. One results table (conditions + forces + fracture + face
 //! scores), one scores table of every rendered face, and the figures of [`figures`].
 //!
-//! [`plan`] expands the axes into fingerprinted runs, [`runner`] runs them, [`figures`] draws
-//! from the merged results.
+//! [`plan`] expands the axes into fingerprinted runs and writes them down as a [`Plan`] file
+//! that can be split into shards; [`runner`] runs all of a plan or a shard's share into the
+//! run store of [`store`] (also the run cache, keyed by the full scenario's fingerprint);
+//! [`runner::merge`] and [`figures`] build the tables and figures from the stored runs;
+//! [`slurm`] writes a plan as a Slurm job array with a dependent merge job.
+//! `docs/cluster.md` has the workflow on a Slurm cluster.
 
 mod figures;
 pub mod plan;
 pub mod runner;
+pub mod slurm;
+pub mod store;
 
-pub use plan::{expand, fingerprint, resolve_key, set_parameter, Case, SweepAxis};
-pub use runner::{run_sweep, CaseReport, SweepOptions, SweepReport, RESULT_JSON};
+pub use plan::{
+    expand, fingerprint, resolve_key, scenario_fingerprint, set_parameter, Case, Plan, PlannedRun,
+    Selection, SweepAxis, PLAN_FORMAT,
+};
+pub use runner::{merge, run_cases, run_sweep, CaseReport, SweepOptions, SweepReport};
+pub use slurm::{job_script, SlurmOptions};
+pub use store::{find_cached, RESULT_JSON, TIMING_COLUMNS};

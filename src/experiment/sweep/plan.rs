@@ -2,7 +2,9 @@
 //! set by its dotted key, and the expanded list of runs ([`Case`]), each with its name and a
 //! fingerprint of its full configuration — nothing runs here, so a plan can be split.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::experiment::cut::CutConfig;
@@ -12,7 +14,7 @@ use crate::table::fmt_f64;
 
 /// One swept parameter: a key (a dotted TOML path, or a field name found once in the
 /// scenario) and its values.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SweepAxis {
     /// The key as given.
     pub key: String,
@@ -275,20 +277,253 @@ pub fn expand(configs: &[ScenarioFile], axes: &[SweepAxis]) -> Result<Vec<Case>>
     Ok(cases)
 }
 
-/// FNV-1a 64 of the run's configuration: the scenario, the section parameters and the name.
-pub fn fingerprint(case: &Case, section: &section::Params) -> String {
-    let text = format!(
-        "{}\n{:?}\n{}",
-        serde_json::to_string(&case.scenario).unwrap_or_default(),
-        section,
-        case.name
-    );
+fn fnv1a(text: &str) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in text.bytes() {
         h ^= b as u64;
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
     format!("{h:016x}")
+}
+
+/// FNV-1a 64 of the run's configuration: the scenario, the section parameters and the name.
+/// A run folder is complete for a case only when its `result.json` carries this value.
+pub fn fingerprint(case: &Case, section: &section::Params) -> String {
+    fnv1a(&format!(
+        "{}\n{:?}\n{}",
+        serde_json::to_string(&case.scenario).unwrap_or_default(),
+        section,
+        case.name
+    ))
+}
+
+/// FNV-1a 64 of the full scenario (every field, defaults filled in) and the section parameters,
+/// without the run's name: the key of the run cache (two runs with this value compute the same
+/// bytes, whatever they are called; see `docs/cluster.md`).
+pub fn scenario_fingerprint(sc: &Scenario, section: &section::Params) -> String {
+    let full = full_value(sc)
+        .ok()
+        .and_then(|v| serde_json::to_string(&v).ok())
+        .unwrap_or_default();
+    fnv1a(&format!("{full}\n{section:?}"))
+}
+
+/// The plan file's format tag (first key of `plan.json`).
+pub const PLAN_FORMAT: &str = "cutface sweep plan 1";
+
+/// One run of a [`Plan`]: the case, addressable by `index`, with its fingerprints and folder.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PlannedRun {
+    /// Position in the plan, from 0 (`--index`).
+    pub index: usize,
+    /// Run name: folder `runs/<name>/` of the plan's output folder and row label.
+    pub name: String,
+    /// [`fingerprint`] of the run.
+    pub fingerprint: String,
+    /// [`scenario_fingerprint`] of the run: the run-cache key.
+    pub scenario_fingerprint: String,
+    /// The scenario file it came from (absolute).
+    pub config: PathBuf,
+    /// Folder its relative paths start from (absolute).
+    pub base: PathBuf,
+    /// Swept (key as given, value) pairs.
+    pub swept: Vec<(String, f64)>,
+    /// The full scenario with the swept values applied (the plan runs this, not the file).
+    pub scenario: Scenario,
+}
+
+/// A sweep written down: the expanded, fingerprinted runs, the section parameters that score
+/// their faces and the shared output folder. Running a plan (whole, a shard or one index) and
+/// merging it need nothing else, so it can be split across machines.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Plan {
+    /// [`PLAN_FORMAT`].
+    pub format: String,
+    /// The shared output folder (absolute): `runs/<name>/`, the merged tables and figures.
+    pub out: PathBuf,
+    /// Section pipeline parameters.
+    pub section: section::Params,
+    /// The swept axes (the first is the figures' x axis).
+    pub axes: Vec<SweepAxis>,
+    /// The runs, in sweep order.
+    pub runs: Vec<PlannedRun>,
+}
+
+impl Plan {
+    /// The plan of `cases` (see [`expand`]) into `out` (made absolute).
+    pub fn new(cases: &[Case], axes: &[SweepAxis], section: &section::Params, out: &Path) -> Plan {
+        let abs = |p: &Path| crate::safe_out::normalise(p);
+        Plan {
+            format: PLAN_FORMAT.to_string(),
+            out: abs(out),
+            section: section.clone(),
+            axes: axes.to_vec(),
+            runs: cases
+                .iter()
+                .enumerate()
+                .map(|(index, c)| PlannedRun {
+                    index,
+                    name: c.name.clone(),
+                    fingerprint: fingerprint(c, section),
+                    scenario_fingerprint: scenario_fingerprint(&c.scenario, section),
+                    config: abs(&c.config),
+                    base: abs(&c.base),
+                    swept: c.swept.clone(),
+                    scenario: c.scenario.clone(),
+                })
+                .collect(),
+        }
+    }
+
+    /// The runs as cases (for the runner and the figures).
+    pub fn cases(&self) -> Vec<Case> {
+        self.runs
+            .iter()
+            .map(|r| Case {
+                name: r.name.clone(),
+                config: r.config.clone(),
+                base: r.base.clone(),
+                scenario: r.scenario.clone(),
+                swept: r.swept.clone(),
+            })
+            .collect()
+    }
+
+    /// The plan as pretty JSON (deterministic: same sweep, same bytes).
+    pub fn to_json(&self) -> Result<String> {
+        serde_json::to_string_pretty(self)
+            .map(|s| s + "\n")
+            .map_err(|e| Error::Sim(format!("plan as JSON: {e}")))
+    }
+
+    /// Reads and checks a plan file: its format, that indexes count from 0, that names are
+    /// unique folder names, and that every fingerprint matches its run (an edited plan, or one
+    /// written by another version of cutface, is refused rather than run under a wrong key).
+    pub fn read(path: &Path) -> Result<Plan> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let bad = |m: String| Error::parse(path, None, m);
+        let v: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| Error::parse(path, Some(e.line()), e.to_string()))?;
+        match v.get("format").and_then(|f| f.as_str()) {
+            Some(PLAN_FORMAT) => {}
+            Some(f) => return Err(bad(format!("`format` is `{f}`, expected `{PLAN_FORMAT}`"))),
+            None => {
+                return Err(bad(format!(
+                    "not a sweep plan (no `format`: `{PLAN_FORMAT}`); write one with \
+                     `cutface simulate --config … --sweep … --plan FILE`"
+                )))
+            }
+        }
+        let plan: Plan = serde_json::from_value(v).map_err(|e| bad(e.to_string()))?;
+        if !plan.out.is_absolute() {
+            return Err(bad(format!(
+                "`out` ({}) must be an absolute path",
+                plan.out.display()
+            )));
+        }
+        let mut names = std::collections::HashSet::new();
+        for (k, r) in plan.runs.iter().enumerate() {
+            let at = |m: String| bad(format!("runs[{k}] ({}): {m}", r.name));
+            if r.index != k {
+                return Err(at(format!("`index` is {}, expected {k}", r.index)));
+            }
+            if r.name.is_empty()
+                || r.name.starts_with('.')
+                || !r
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '_'))
+            {
+                return Err(at(
+                    "`name` must be a plain folder name (letters, digits, . - _)".into(),
+                ));
+            }
+            if !names.insert(r.name.clone()) {
+                return Err(at("`name` appears twice".into()));
+            }
+            r.scenario.validate().map_err(|e| at(e.to_string()))?;
+            let case = Case {
+                name: r.name.clone(),
+                config: r.config.clone(),
+                base: r.base.clone(),
+                scenario: r.scenario.clone(),
+                swept: r.swept.clone(),
+            };
+            if fingerprint(&case, &plan.section) != r.fingerprint
+                || scenario_fingerprint(&r.scenario, &plan.section) != r.scenario_fingerprint
+            {
+                return Err(at(
+                    "its fingerprint does not match its scenario (the plan was edited, or \
+                     written by another version of cutface); write the plan again"
+                        .into(),
+                ));
+            }
+        }
+        Ok(plan)
+    }
+
+    /// The indexes of the runs `sel` picks: all, a shard's share (every N-th run from K), or
+    /// one index.
+    pub fn select(&self, sel: Selection) -> Result<Vec<usize>> {
+        let n = self.runs.len();
+        match sel {
+            Selection::All => Ok((0..n).collect()),
+            Selection::Shard { k, n: shards } => Ok((0..n).filter(|i| i % shards == k).collect()),
+            Selection::Index(i) if i < n => Ok(vec![i]),
+            Selection::Index(i) => Err(Error::param(
+                "--index",
+                format!(
+                    "{i} is past the plan's last run ({} runs: 0…{})",
+                    n,
+                    n.saturating_sub(1)
+                ),
+            )),
+        }
+    }
+}
+
+/// Which runs of a plan a process runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Selection {
+    /// Every run.
+    All,
+    /// Shard `k` of `n` (from 0, like `$SLURM_ARRAY_TASK_ID` of `--array=0-(n-1)`): the runs
+    /// whose index is `k` modulo `n`, so neighbouring grid points spread over the shards.
+    Shard {
+        /// This shard, 0 ≤ k < n.
+        k: usize,
+        /// Number of shards.
+        n: usize,
+    },
+    /// The run of this index.
+    Index(usize),
+}
+
+impl Selection {
+    /// Parses `K/N` (`--shard`).
+    pub fn parse_shard(s: &str) -> Result<Selection> {
+        let bad = |m: &str| Error::param("--shard", format!("`{s}`: {m}"));
+        let (k, n) = s
+            .split_once('/')
+            .ok_or_else(|| bad("expected K/N, e.g. 0/4"))?;
+        let k: usize = k
+            .trim()
+            .parse()
+            .map_err(|_| bad("K is not a whole number"))?;
+        let n: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| bad("N is not a whole number"))?;
+        if n == 0 {
+            return Err(bad("N must be at least 1"));
+        }
+        if k >= n {
+            return Err(bad(
+                "K counts from 0, so it must be below N (shards 0/N … (N-1)/N)",
+            ));
+        }
+        Ok(Selection::Shard { k, n })
+    }
 }
 #[cfg(test)]
 mod tests {
@@ -307,6 +542,70 @@ mod tests {
         for bad in ["x", "=1", "a=1:2", "a=2:1:1", "a=1:2:0", "a=1,b", "a b=1"] {
             assert!(bad.parse::<SweepAxis>().is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn shards_split_the_plan_without_overlap() {
+        assert_eq!(
+            Selection::parse_shard("1/4").unwrap(),
+            Selection::Shard { k: 1, n: 4 }
+        );
+        for bad in ["4/4", "1", "a/2", "0/0", "-1/2"] {
+            assert!(Selection::parse_shard(bad).is_err(), "{bad}");
+        }
+        let sc = Scenario::parse(
+            std::path::Path::new("cut_small.toml"),
+            crate::experiment::cut::DEMO_SCENARIO,
+        )
+        .unwrap();
+        let sf = ScenarioFile {
+            scenario: sc,
+            path: "cut_small.toml".into(),
+            text: String::new(),
+        };
+        let axes = vec!["blade_angle_deg=20,30,40,50,60".parse().unwrap()];
+        let cases = expand(&[sf], &axes).unwrap();
+        let plan = Plan::new(
+            &cases,
+            &axes,
+            &section::Params::default(),
+            Path::new("/tmp/x"),
+        );
+        // Every index in exactly one of 3 shards, round robin (hand-enumerated).
+        let shards: Vec<Vec<usize>> = (0..3)
+            .map(|k| plan.select(Selection::Shard { k, n: 3 }).unwrap())
+            .collect();
+        assert_eq!(shards, vec![vec![0, 3], vec![1, 4], vec![2]]);
+        assert_eq!(plan.select(Selection::Index(4)).unwrap(), vec![4]);
+        assert!(plan.select(Selection::Index(5)).is_err());
+        // The cache key ignores the name, the run fingerprint does not.
+        let mut c2 = cases[0].clone();
+        c2.name = "other".into();
+        let p = section::Params::default();
+        assert_ne!(fingerprint(&c2, &p), fingerprint(&cases[0], &p));
+        assert_eq!(
+            scenario_fingerprint(&c2.scenario, &p),
+            plan.runs[0].scenario_fingerprint
+        );
+        assert_ne!(
+            plan.runs[0].scenario_fingerprint,
+            plan.runs[1].scenario_fingerprint
+        );
+        // JSON round trip keeps every fingerprint.
+        let d = tempfile::tempdir().unwrap();
+        let f = d.path().join("plan.json");
+        std::fs::write(&f, plan.to_json().unwrap()).unwrap();
+        let back = Plan::read(&f).unwrap();
+        assert_eq!(back.to_json().unwrap(), plan.to_json().unwrap());
+        // An edited scenario is caught by its fingerprint.
+        let edited = plan
+            .to_json()
+            .unwrap()
+            .replacen("\"rpm\": 300.0", "\"rpm\": 301.0", 1);
+        assert_ne!(edited, plan.to_json().unwrap());
+        std::fs::write(&f, edited).unwrap();
+        let e = Plan::read(&f).unwrap_err().to_string();
+        assert!(e.contains("fingerprint") && e.contains("plan.json"), "{e}");
     }
 
     #[test]

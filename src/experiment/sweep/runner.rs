@@ -1,6 +1,8 @@
-//! The sweep's runner: runs a plan's cases in parallel, each into its own folder, skipping runs
-//! whose `result.json` matches their fingerprint (resume), and unites the rows into the results
-//! and scores tables; the figures are made from the merged results afterwards.
+//! The sweep's runner: runs a plan's cases (all, or a shard's share) in parallel, each into its
+//! own folder of the run store ([`super::store`]), skipping runs already complete (resume);
+//! [`merge`] then builds the results, scores and timings tables and the figures from whatever
+//! the store holds. A single-process sweep is the two in a row, so it and a merge of the same
+//! runs made by shards on other machines write the same bytes.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -8,7 +10,8 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use super::figures;
-use super::plan::{fingerprint, Case, SweepAxis};
+use super::plan::{fingerprint, scenario_fingerprint, Case, SweepAxis};
+use super::store::{self, RanBy, Stored, TIMING_COLUMNS};
 use crate::error::{Error, Result};
 use crate::experiment::cut::{self, CaseOptions, RESULT_COLUMNS};
 use crate::section;
@@ -28,6 +31,8 @@ pub struct SweepOptions<'a> {
     pub resume: bool,
     /// Called as each run finishes (from the worker that ran it).
     pub on_done: Option<&'a (dyn Fn(&CaseReport) + Sync)>,
+    /// What this process runs (`all`, a shard `K/N`, an index), recorded in `timings.csv`.
+    pub ran_as: String,
 }
 
 /// How one run of a sweep went.
@@ -49,18 +54,26 @@ pub struct CaseReport {
     pub wall_s: f64,
 }
 
-/// What a sweep produced.
+/// What a sweep (or a merge) produced.
 #[derive(Debug)]
 pub struct SweepReport {
-    /// The results table (one row per run).
+    /// The results table: one row per complete or failed run, in plan order; no timings.
     pub results: Table,
     /// Every rendered face's scores row.
     pub scores: Table,
-    /// Per run, in sweep order.
+    /// `run`, `wall_s`, `particle_steps_per_s`, `host`, `ran_as` per run in `results`.
+    pub timings: Table,
+    /// Per run run by this process, in sweep order (empty for a merge).
     pub cases: Vec<CaseReport>,
+    /// Names of the runs complete.
+    pub complete: Vec<String>,
+    /// Names of the runs that failed.
+    pub failed: Vec<String>,
+    /// Names of the runs with no result (not run, running, killed).
+    pub missing: Vec<String>,
     /// Figures written.
     pub figures: Vec<PathBuf>,
-    /// Wall time of the sweep, s.
+    /// Wall time, s.
     pub wall_s: f64,
 }
 
@@ -99,52 +112,93 @@ fn row_table(row: &[(String, String)]) -> Table {
     t
 }
 
-/// Runs `cases` (see [`expand`]) into `opts.out`.
+/// The failed row of a case: its conditions, `status` failed, the error.
+fn failed_row(
+    case: &Case,
+    cond: &[(String, String)],
+    e: &Error,
+    wall_s: f64,
+) -> Vec<(String, String)> {
+    let mut row = cond.to_vec();
+    for c in RESULT_COLUMNS {
+        let v = match c {
+            "status" => "failed".to_string(),
+            "error" => format!("{}: {e}", case.name),
+            "wall_s" => fmt_f64(wall_s),
+            _ => String::new(),
+        };
+        row.push((c.to_string(), v));
+    }
+    row
+}
+
+/// Runs `cases` (see [`expand`](super::expand)) into `opts.out` and merges them: the
+/// single-process sweep.
 pub fn run_sweep(
     cases: &[Case],
     axes: &[SweepAxis],
     opts: &SweepOptions<'_>,
 ) -> Result<SweepReport> {
+    let t0 = Instant::now();
+    let all: Vec<usize> = (0..cases.len()).collect();
+    let reports = run_cases(cases, axes, &all, opts)?;
+    let mut rep = merge(&opts.out, cases, axes, &opts.section)?;
+    rep.cases = reports;
+    rep.wall_s = t0.elapsed().as_secs_f64();
+    Ok(rep)
+}
+
+/// Runs the cases of `indices` into the run store of `opts.out`, `opts.jobs` at a time, and
+/// returns their reports in the order of `indices`; writes no merged table. A run complete
+/// under its fingerprint is skipped when `opts.resume`; any other is cleared and run, and
+/// marked complete (or failed) only at its end.
+pub fn run_cases(
+    cases: &[Case],
+    axes: &[SweepAxis],
+    indices: &[usize],
+    opts: &SweepOptions<'_>,
+) -> Result<Vec<CaseReport>> {
     if opts.jobs == 0 || opts.threads == 0 {
         return Err(Error::param("jobs", "jobs and threads must be at least 1"));
     }
-    let t0 = Instant::now();
     let runs = opts.out.join("runs");
     std::fs::create_dir_all(&runs).map_err(|e| Error::io(&runs, e))?;
     let axis_keys: Vec<String> = axes.iter().map(|a| a.key.clone()).collect();
+    let ran = RanBy::here(&opts.ran_as);
     let next = AtomicUsize::new(0);
-    let done: Mutex<Vec<Option<(CaseReport, Table)>>> = Mutex::new(vec![None; cases.len()]);
+    let done: Mutex<Vec<Option<CaseReport>>> = Mutex::new(vec![None; indices.len()]);
     let total = cases.len();
     let worker = || loop {
-        let k = next.fetch_add(1, Ordering::SeqCst);
-        if k >= total {
+        let j = next.fetch_add(1, Ordering::SeqCst);
+        if j >= indices.len() {
             break;
         }
+        let k = indices[j];
         let case = &cases[k];
-        let dir = runs.join(&case.name);
+        let dir = store::run_dir(&opts.out, &case.name);
         let fp = fingerprint(case, &opts.section);
+        let sfp = scenario_fingerprint(&case.scenario, &opts.section);
         let t = Instant::now();
-        let cond = case_conditions(case, &axis_keys);
+        let report =
+            |row: Vec<(String, String)>, skipped: bool, error: Option<String>| CaseReport {
+                index: k,
+                total,
+                name: case.name.clone(),
+                row,
+                skipped,
+                error,
+                wall_s: t.elapsed().as_secs_f64(),
+            };
         let prior = if opts.resume {
-            finished(&dir, &fp)
+            store::lookup(&opts.out, &case.name, &fp)
         } else {
-            None
+            Stored::Missing
         };
-        let (report, scores) = match prior {
-            Some((row, scores)) => (
-                CaseReport {
-                    index: k,
-                    total,
-                    name: case.name.clone(),
-                    row,
-                    skipped: true,
-                    error: None,
-                    wall_s: t.elapsed().as_secs_f64(),
-                },
-                scores,
-            ),
-            None => {
-                let _ = std::fs::remove_file(dir.join(RESULT_JSON));
+        let rep = match prior {
+            Stored::Complete { row, .. } => report(row, true, None),
+            Stored::Failed { .. } | Stored::Missing => {
+                store::clear(&opts.out, &case.name);
+                let cond = case_conditions(case, &axis_keys);
                 let out = cut::run_case(
                     &case.scenario,
                     &case.base,
@@ -158,107 +212,124 @@ pub fn run_sweep(
                     },
                 )
                 .and_then(|o| {
-                    let text = serde_json::to_string_pretty(&serde_json::json!({
-                        "fingerprint": fp,
-                        "row": o.row.iter().map(|(k, v)| (k.clone(), serde_json::Value::String(v.clone()))).collect::<serde_json::Map<_, _>>(),
-                        "columns": o.row.iter().map(|(k, _)| k.clone()).collect::<Vec<_>>(),
-                    }))
-                    .map_err(|e| Error::Sim(e.to_string()))?;
-                    write_atomic(&dir.join(RESULT_JSON), text.as_bytes())?;
+                    store::mark_complete(&opts.out, &case.name, &fp, &sfp, &o.row, &ran)?;
                     Ok(o)
                 });
                 match out {
-                    Ok(o) => (
-                        CaseReport {
-                            index: k,
-                            total,
-                            name: case.name.clone(),
-                            row: o.row,
-                            skipped: false,
-                            error: None,
-                            wall_s: t.elapsed().as_secs_f64(),
-                        },
-                        crate::scores::scores_table(&o.scores),
-                    ),
+                    Ok(o) => report(o.row, false, None),
                     Err(e) => {
-                        let mut row = cond.clone();
-                        for c in RESULT_COLUMNS {
-                            let v = match c {
-                                "status" => "failed".to_string(),
-                                "error" => format!("{}: {e}", case.name),
-                                _ => String::new(),
-                            };
-                            row.push((c.to_string(), v));
-                        }
-                        (
-                            CaseReport {
-                                index: k,
-                                total,
-                                name: case.name.clone(),
-                                row,
-                                skipped: false,
-                                error: Some(e.to_string()),
-                                wall_s: t.elapsed().as_secs_f64(),
-                            },
-                            Table::new(Vec::<String>::new()),
-                        )
+                        let row = failed_row(case, &cond, &e, t.elapsed().as_secs_f64());
+                        // Best effort: a run whose folder cannot be written may not be able
+                        // to leave its marker either; a merge then lists it as missing.
+                        let _ = store::mark_failed(&opts.out, &case.name, &fp, &sfp, &row, &ran);
+                        report(row, false, Some(e.to_string()))
                     }
                 }
             }
         };
         if let Some(cb) = opts.on_done {
-            cb(&report);
+            cb(&rep);
         }
-        done.lock().expect("no panics while holding the lock")[k] = Some((report, scores));
+        done.lock().expect("no panics while holding the lock")[j] = Some(rep);
     };
     std::thread::scope(|s| {
-        for _ in 0..opts.jobs.min(total.max(1)) {
+        for _ in 0..opts.jobs.min(indices.len().max(1)) {
             s.spawn(worker);
         }
     });
-    let done = done.into_inner().expect("workers finished");
-    let mut reports = Vec::new();
-    let mut rows = Vec::new();
-    let mut scores = Vec::new();
-    for d in done.into_iter().flatten() {
-        rows.push(row_table(&d.0.row));
-        scores.push(d.1);
-        reports.push(d.0);
+    Ok(done
+        .into_inner()
+        .expect("workers finished")
+        .into_iter()
+        .flatten()
+        .collect())
+}
+
+/// Builds the merged outputs in `out` from the run store, in plan order: `results.csv` and
+/// `results.json` (one row per complete or failed run, without the timing columns),
+/// `scores.csv` (every face of the complete runs), `timings.csv`, `merge.json` (the complete,
+/// failed and missing runs) and the figures. The bytes depend only on the runs' results, never
+/// on which process or machine made them.
+pub fn merge(
+    out: &Path,
+    cases: &[Case],
+    axes: &[SweepAxis],
+    section: &section::Params,
+) -> Result<SweepReport> {
+    let t0 = Instant::now();
+    let (mut rows, mut scores, mut timings) = (Vec::new(), Vec::new(), Vec::new());
+    let mut shown = Vec::new();
+    let (mut complete, mut failed, mut missing) = (Vec::new(), Vec::new(), Vec::new());
+    for case in cases {
+        let fp = fingerprint(case, section);
+        let (row, ran) = match store::lookup(out, &case.name, &fp) {
+            Stored::Complete {
+                row,
+                scores: s,
+                ran,
+            } => {
+                complete.push(case.name.clone());
+                scores.push(s);
+                (row, ran)
+            }
+            Stored::Failed { row, ran } => {
+                failed.push(case.name.clone());
+                (row, ran)
+            }
+            Stored::Missing => {
+                missing.push(case.name.clone());
+                continue;
+            }
+        };
+        let cell = |k: &str| {
+            row.iter()
+                .find(|(c, _)| c == k)
+                .map(|(_, v)| v.clone())
+                .unwrap_or_default()
+        };
+        timings.push(row_table(&[
+            ("run".to_string(), case.name.clone()),
+            ("wall_s".to_string(), cell("wall_s")),
+            (
+                "particle_steps_per_s".to_string(),
+                cell("particle_steps_per_s"),
+            ),
+            ("host".to_string(), ran.host),
+            ("ran_as".to_string(), ran.selection),
+        ]));
+        let kept: Vec<(String, String)> = row
+            .into_iter()
+            .filter(|(k, _)| !TIMING_COLUMNS.contains(&k.as_str()))
+            .collect();
+        rows.push(row_table(&kept));
+        shown.push(case.clone());
     }
     let results = Table::unite(&rows);
     let scores = Table::unite(&scores);
-    results.write_csv(&opts.out.join("results.csv"))?;
-    results.write_json(&opts.out.join("results.json"))?;
-    scores.write_csv(&opts.out.join("scores.csv"))?;
-    let figures = figures::sweep_figures(&opts.out, cases, axes, &results)?;
+    let timings = Table::unite(&timings);
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    results.write_csv(&out.join("results.csv"))?;
+    results.write_json(&out.join("results.json"))?;
+    scores.write_csv(&out.join("scores.csv"))?;
+    timings.write_csv(&out.join("timings.csv"))?;
+    let status = serde_json::json!({
+        "runs": cases.len(),
+        "complete": complete,
+        "failed": failed,
+        "missing": missing,
+    });
+    let text = serde_json::to_string_pretty(&status).map_err(|e| Error::Sim(e.to_string()))?;
+    write_atomic(&out.join("merge.json"), text.as_bytes())?;
+    let figures = figures::sweep_figures(out, &shown, axes, &results)?;
     Ok(SweepReport {
         results,
         scores,
-        cases: reports,
+        timings,
+        cases: Vec::new(),
+        complete,
+        failed,
+        missing,
         figures,
         wall_s: t0.elapsed().as_secs_f64(),
     })
-}
-
-/// The marker of a finished run.
-pub const RESULT_JSON: &str = "result.json";
-
-/// The row and scores of a finished run in `dir` whose fingerprint is `fp`.
-fn finished(dir: &Path, fp: &str) -> Option<(Vec<(String, String)>, Table)> {
-    let text = std::fs::read_to_string(dir.join(RESULT_JSON)).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    if v["fingerprint"].as_str()? != fp {
-        return None;
-    }
-    let cols = v["columns"].as_array()?;
-    let row = cols
-        .iter()
-        .map(|c| {
-            let c = c.as_str()?.to_string();
-            let val = v["row"][&c].as_str()?.to_string();
-            Some((c, val))
-        })
-        .collect::<Option<Vec<_>>>()?;
-    let scores = Table::read_csv(&dir.join("scores.csv")).ok()?;
-    Some((row, scores))
 }
