@@ -40,8 +40,12 @@ fn a_sweep_as_a_slurm_array_of_4_merges_to_the_single_process_tables() {
             std::env::var_os("CUTFACE_REQUIRE_SLURM").is_none(),
             "Slurm test required but {why}"
         );
-        eprintln!("slurm test {why}");
-        println!("slurm test {why}");
+        // Written past the test harness's capture, so a skip is seen even when the test passes.
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "\nslurm::a_sweep_as_a_slurm_array_of_4_merges_to_the_single_process_tables {why}"
+        );
         return;
     }
     assert!(o.status.success(), "{text}");
