@@ -6,7 +6,8 @@
 #   PLAN      a plan written by `cutface simulate --config … --sweep … --plan PLAN`
 #   OUT       the plan's output folder (its `out`)
 #   WORK      an empty folder for the cluster's configuration, state and logs
-#   KILL_RUN  the name of a run of shard 1 (of 4): its task is cancelled while it runs
+#   KILL_RUN  the name of a run of shard 1 (of 4): its task is cancelled while it runs;
+#             `-`: no cancel, just the array and its merge, timed (the README's timing table)
 #
 # What it does: starts slurmctld and slurmd (auth/none, loopback only, ports chosen at random,
 # everything under WORK), writes the plan's job script with `cutface slurm --shards 4`,
@@ -73,21 +74,31 @@ PartitionName=test Nodes=$HOST Default=YES MaxTime=INFINITE State=UP
 EOF
 export SLURM_CONF=$CONF
 
+PIDS=()
 stop() {
   scontrol shutdown >/dev/null 2>&1 || true
-  for p in slurmd slurmctld; do
-    f=$WORK/$p.pid
+  for p in "${PIDS[@]}"; do
     for _ in $(seq 50); do
-      [ -s "$f" ] && kill -0 "$(cat "$f")" 2>/dev/null || break
+      kill -0 "$p" 2>/dev/null || break
       sleep 0.1
     done
-    if [ -s "$f" ] && kill -0 "$(cat "$f")" 2>/dev/null; then kill "$(cat "$f")" || true; fi
+    if kill -0 "$p" 2>/dev/null; then kill "$p" || true; fi
   done
 }
 trap stop EXIT
 
+# The daemons fork; their pid files appear a moment after the command returns.
+pid_of() {
+  for _ in $(seq 100); do
+    [ -s "$1" ] && { cat "$1"; return 0; }
+    sleep 0.05
+  done
+  echo "no pid file $1"; tail -n 20 "$WORK"/log/*.log; exit 1
+}
 slurmctld -c -f "$CONF"
+PIDS+=("$(pid_of "$WORK/slurmctld.pid")")
 slurmd -f "$CONF" -N "$HOST"
+PIDS+=("$(pid_of "$WORK/slurmd.pid")")
 for _ in $(seq 300); do
   sinfo -h -o %T 2>/dev/null | grep -qx idle && break
   sleep 0.1
@@ -109,6 +120,12 @@ drain() {
 t0=$(date +%s.%N)
 JOB=$(sbatch --parsable "$WORK/job.sh")
 echo "submitted array job $JOB"
+if [ "$KILL_RUN" = - ]; then
+  drain
+  awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN { printf "array + merge: %.1f s\n", b - a }'
+  ls "$OUT/slurm"
+  exit 0
+fi
 # Cancel task 1 while its run is under way (its folder has its first file, no result yet).
 for _ in $(seq 1200); do
   [ -e "$OUT/runs/$KILL_RUN/tool_start.stl" ] && break
