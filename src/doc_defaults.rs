@@ -92,6 +92,12 @@ fn documented_defaults_match_default() {
     check(scenario, "OutputConfig", &ex::OutputConfig::default(), 2);
     check(scenario, "BondsConfig", &ex::BondsConfig::default(), 3);
     check(scenario, "ClampConfig", &ex::ClampConfig::default(), 1);
+    check(
+        include_str!("experiment/sweep/slurm.rs"),
+        "SlurmOptions",
+        &ex::sweep::SlurmOptions::default(),
+        2,
+    );
     let cut = include_str!("experiment/cut/config.rs");
     check(cut, "CutConfig", &ex::CutConfig::default(), 6);
     check(cut, "FaceConfig", &ex::FaceConfig::default(), 2);

@@ -10,9 +10,9 @@ use super::plan::Plan;
 use crate::error::{Error, Result};
 
 /// Options of [`job_script`].
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SlurmOptions {
-    /// Array tasks (shards). Default: one per run of the plan.
+    /// Array tasks (shards), 1 to the plan's runs. Default 1 (`cutface slurm`: one per run).
     pub shards: usize,
     /// CPUs per task (`--cpus-per-task`), the threads of each run. Default 1.
     pub cpus: usize,
@@ -20,9 +20,10 @@ pub struct SlurmOptions {
     pub partition: Option<String>,
     /// Time limit per task (`--time`, Slurm's `[D-]HH:MM:SS`, `MM`, …); none: the partition's.
     pub time: Option<String>,
-    /// The cutface binary the tasks run (absolute; on a shared file system).
+    /// The cutface binary the tasks run (absolute; on a shared file system). Default
+    /// `cutface`, which [`job_script`] refuses (`cutface slurm`: the running binary).
     pub cutface: PathBuf,
-    /// Job name (`--job-name`); the merge job gets `-merge` appended.
+    /// Job name (`--job-name`); the merge job gets `-merge` appended. Default `cutface`.
     pub job_name: String,
 }
 

@@ -149,7 +149,10 @@ pub enum Stored {
     Missing,
 }
 
-fn parse_record(path: &Path, fp: &str) -> Option<(Vec<(String, String)>, RanBy, String)> {
+/// A marker file read back: the row, who ran it, the status.
+type Record = (Vec<(String, String)>, RanBy, String);
+
+fn parse_record(path: &Path, fp: &str) -> Option<Record> {
     let text = std::fs::read_to_string(path).ok()?;
     let v: Value = serde_json::from_str(&text).ok()?;
     if v["fingerprint"].as_str()? != fp {
@@ -206,4 +209,64 @@ pub fn find_cached(out: &Path, scenario_fp: &str) -> Option<PathBuf> {
                     && v["status"].as_str() == Some("ok")
             })
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(v: &str) -> Vec<(String, String)> {
+        vec![
+            ("run".to_string(), "r".to_string()),
+            ("peak_radial_n".to_string(), v.to_string()),
+            ("wall_s".to_string(), "1.5".to_string()),
+        ]
+    }
+
+    /// The states a merge tells apart, from hand-made folders: nothing, a folder without its
+    /// marker (a killed run), a marker of another fingerprint (the sweep changed), a failure
+    /// marker, and a complete run; and the cache lookup by scenario fingerprint.
+    #[test]
+    fn a_run_is_complete_only_with_its_marker_and_fingerprint() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path();
+        let ran = RanBy {
+            host: "h".into(),
+            selection: "shard 0/2".into(),
+        };
+        assert!(matches!(lookup(out, "a", "fp1"), Stored::Missing));
+        // Killed mid-run: outputs but no result.json.
+        let dir = run_dir(out, "a");
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("scores.csv"), "sample\nx\n").unwrap();
+        assert!(matches!(lookup(out, "a", "fp1"), Stored::Missing));
+        // Failed.
+        mark_failed(out, "a", "fp1", "sfp1", &row(""), &ran).unwrap();
+        assert!(matches!(lookup(out, "a", "fp1"), Stored::Failed { .. }));
+        // Complete: the marker wins and the failure marker is gone.
+        mark_complete(out, "a", "fp1", "sfp1", &row("2.5"), &ran).unwrap();
+        assert!(!failed_marker(out, "a").exists());
+        match lookup(out, "a", "fp1") {
+            Stored::Complete {
+                row: r,
+                scores,
+                ran,
+            } => {
+                assert_eq!(r, row("2.5"));
+                assert_eq!(scores.rows.len(), 1);
+                assert_eq!(ran.selection, "shard 0/2");
+            }
+            s => panic!("{s:?}"),
+        }
+        // Another configuration's marker is not this run's.
+        assert!(matches!(lookup(out, "a", "fp2"), Stored::Missing));
+        // The cache finds the run by its scenario, whatever its name.
+        assert_eq!(find_cached(out, "sfp1"), Some(dir.clone()));
+        assert_eq!(find_cached(out, "sfp2"), None);
+        // Cleared before a rerun: marker and folder gone.
+        clear(out, "a");
+        assert!(!dir.exists());
+        assert!(matches!(lookup(out, "a", "fp1"), Stored::Missing));
+        assert_eq!(find_cached(out, "sfp1"), None);
+    }
 }
