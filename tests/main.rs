@@ -11,3 +11,4 @@ mod sim;
 mod stats;
 mod util;
 mod validate;
+mod walls;

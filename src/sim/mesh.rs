@@ -79,10 +79,15 @@ pub struct MeshHit {
     pub overlap: f64,
 }
 
+/// A listed triangle's closest point: triangle, feature, point, squared distance, and whether
+/// the sphere has crossed the face (open sheets).
+type Candidate = (u32, Feature, Vec3, f64, bool);
+
 /// Scratch buffers for [`TriMesh::sphere_contacts`].
 #[derive(Debug, Default, Clone)]
 pub struct ContactScratch {
-    cand: Vec<(u32, Feature, Vec3, f64)>,
+    all: Vec<Candidate>,
+    cand: Vec<Candidate>,
     seen: Vec<u32>,
     tris: Vec<u32>,
 }
@@ -100,6 +105,12 @@ pub struct TriMesh {
     edge_concave: Vec<bool>,
     vertex_tris: Vec<Vec<u32>>,
     vertex_concave: Vec<bool>,
+    /// Outward unit normal of each triangle.
+    tri_normal: Vec<Vec3>,
+    /// Angle-weighted pseudo-normals of the edges and vertices (closed meshes; empty otherwise).
+    edge_pseudo: Vec<Vec3>,
+    vertex_pseudo: Vec<Vec3>,
+    closed: bool,
     lo: Vec3,
     hi: Vec3,
     grid: Option<TriGrid>,
@@ -142,6 +153,35 @@ impl TriMesh {
         }
         if let Some(v) = vertices.iter().position(|v| !v.is_finite()) {
             return Err(Error::param("mesh", format!("vertex {v} is not finite")));
+        }
+        // Closed: every edge is shared by exactly two triangles that run along it in opposite
+        // directions (a consistently wound, watertight surface). A closed mesh wound inwards
+        // (negative enclosed volume) is turned outwards, so its normals point out of the solid.
+        let mut triangles = triangles;
+        let closed = {
+            let mut directed: HashMap<[u32; 2], u32> = HashMap::new();
+            for tri in &triangles {
+                for k in 0..3 {
+                    *directed.entry([tri[k], tri[(k + 1) % 3]]).or_insert(0) += 1;
+                }
+            }
+            directed
+                .iter()
+                .all(|(&[a, b], &c)| c == 1 && directed.get(&[b, a]) == Some(&1))
+        };
+        if closed {
+            let volume: f64 = triangles
+                .iter()
+                .map(|t| {
+                    let [a, b, c] = t.map(|v| vertices[v as usize]);
+                    a.dot(b.cross(c))
+                })
+                .sum();
+            if volume < 0.0 {
+                for t in triangles.iter_mut() {
+                    t.swap(1, 2);
+                }
+            }
         }
         let mut edge_ids: HashMap<[u32; 2], u32> = HashMap::new();
         let mut edge_vertices = Vec::new();
@@ -209,6 +249,44 @@ impl TriMesh {
         for (v, c) in vertex_concave.iter_mut().enumerate() {
             *c &= vertex_has_edge[v];
         }
+        let tri_normal: Vec<Vec3> = (0..triangles.len()).map(normal).collect();
+        // Pseudo-normals (Bærentzen & Aanæs 2005, IEEE TVCG 11:243): an edge's is the sum of
+        // its two faces' normals, a vertex's the sum of its faces' normals weighted by the
+        // angle at the vertex. The sign of (p − q)·n̂ at the closest point q tells inside from
+        // outside exactly, whichever feature q lies on.
+        let (edge_pseudo, vertex_pseudo) = if closed {
+            let unit = |v: Vec3| v / v.norm();
+            let ep = edge_tris
+                .iter()
+                .map(|ts| {
+                    unit(
+                        ts.iter()
+                            .map(|&t| tri_normal[t as usize])
+                            .fold(Vec3::ZERO, |a, b| a + b),
+                    )
+                })
+                .collect();
+            let mut vp = vec![Vec3::ZERO; vertices.len()];
+            for (t, tri) in triangles.iter().enumerate() {
+                for k in 0..3 {
+                    let v = vertices[tri[k] as usize];
+                    let e1 = vertices[tri[(k + 1) % 3] as usize] - v;
+                    let e2 = vertices[tri[(k + 2) % 3] as usize] - v;
+                    let angle = (e1.dot(e2) / (e1.norm() * e2.norm()))
+                        .clamp(-1.0, 1.0)
+                        .acos();
+                    vp[tri[k] as usize] += tri_normal[t] * angle;
+                }
+            }
+            (
+                ep,
+                vp.into_iter()
+                    .map(|v| if v.norm() > 0.0 { unit(v) } else { v })
+                    .collect(),
+            )
+        } else {
+            (Vec::new(), Vec::new())
+        };
         let mut m = TriMesh {
             vertices,
             triangles,
@@ -218,6 +296,10 @@ impl TriMesh {
             edge_concave,
             vertex_tris,
             vertex_concave,
+            tri_normal,
+            edge_pseudo,
+            vertex_pseudo,
+            closed,
             lo,
             hi,
             grid: None,
@@ -470,7 +552,8 @@ impl TriMesh {
     }
 
     /// The contacts of a sphere (centre `p` in the mesh frame, radius `r`), appended to `out`
-    /// sorted by feature key. `scratch` is reused between calls.
+    /// sorted by feature key, for a sphere not in contact before. `scratch` is reused between
+    /// calls.
     pub fn sphere_contacts(
         &self,
         p: Vec3,
@@ -481,54 +564,246 @@ impl TriMesh {
         let mut tris = std::mem::take(&mut scratch.tris);
         tris.clear();
         self.triangles_near(p, r, scratch, &mut tris);
-        self.contacts_among(p, r, &tris, scratch, out);
+        self.contacts_among(p, r, &tris, None, scratch, out);
         scratch.tris = tris;
+    }
+
+    /// Whether the mesh is closed: watertight and consistently wound (its triangles then face
+    /// outwards, see [`TriMesh::new`]). A closed mesh is a solid; an open one a two-sided sheet.
+    pub fn is_closed(&self) -> bool {
+        self.closed
+    }
+
+    /// Whether `p` (mesh frame) lies inside a closed mesh (always false for an open one): the
+    /// parity of the crossings of a ray along +x (the triangles of its grid row only), or, when
+    /// the ray grazes an edge or a vertex, the generalised winding number — the sum of the
+    /// triangles' solid angles seen from `p` (Van Oosterom & Strackee 1983, IEEE Trans. Biomed.
+    /// Eng. 30:125) — above 2π.
+    pub fn contains(&self, p: Vec3) -> bool {
+        if !self.closed
+            || p.x < self.lo.x
+            || p.y < self.lo.y
+            || p.z < self.lo.z
+            || p.x > self.hi.x
+            || p.y > self.hi.y
+            || p.z > self.hi.z
+        {
+            return false;
+        }
+        let mut row: Vec<u32> = match &self.grid {
+            None => (0..self.triangles.len() as u32).collect(),
+            Some(g) => {
+                let coord =
+                    |v: f64, o: f64, d: usize| (((v - o) / g.h).max(0.0) as usize).min(d - 1);
+                let (y, z) = (
+                    coord(p.y, g.origin.y, g.dims[1]),
+                    coord(p.z, g.origin.z, g.dims[2]),
+                );
+                let mut v = Vec::new();
+                for x in coord(p.x, g.origin.x, g.dims[0])..g.dims[0] {
+                    let c = (z * g.dims[1] + y) * g.dims[0] + x;
+                    v.extend_from_slice(&g.items[g.start[c] as usize..g.start[c + 1] as usize]);
+                }
+                v.sort_unstable();
+                v.dedup();
+                v
+            }
+        };
+        let mut crossings = 0u32;
+        const EPS: f64 = 1e-9;
+        for &t in &row {
+            let [a, b, c] = self.triangles[t as usize].map(|v| self.vertices[v as usize]);
+            // Möller–Trumbore with the direction (1, 0, 0).
+            let (e1, e2) = (b - a, c - a);
+            let h = Vec3::new(0.0, -e2.z, e2.y); // (1,0,0) × e2
+            let det = e1.dot(h);
+            if det.abs() < EPS * e1.norm() * e2.norm() {
+                continue; // the ray runs parallel to the triangle: it cannot cross it
+            }
+            let s = p - a;
+            let u = s.dot(h) / det;
+            let q = s.cross(e1);
+            let v = q.x / det; // (1,0,0)·q
+            let dist = e2.dot(q) / det;
+            if u < -EPS || v < -EPS || u + v > 1.0 + EPS || dist < -EPS {
+                continue;
+            }
+            if u < EPS || v < EPS || u + v > 1.0 - EPS || dist < EPS {
+                crossings = u32::MAX; // grazing: decide by the winding number
+                break;
+            }
+            crossings += 1;
+        }
+        if crossings != u32::MAX {
+            return crossings % 2 == 1;
+        }
+        row.clear();
+        let mut omega = 0.0;
+        for tri in &self.triangles {
+            let [a, b, c] = tri.map(|v| self.vertices[v as usize] - p);
+            let (la, lb, lc) = (a.norm(), b.norm(), c.norm());
+            if la == 0.0 || lb == 0.0 || lc == 0.0 {
+                return false; // on a vertex: on the surface, not inside
+            }
+            let num = a.dot(b.cross(c));
+            let den = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
+            omega += 2.0 * num.atan2(den);
+        }
+        omega > 2.0 * std::f64::consts::PI
+    }
+
+    /// The outward pseudo-normal of feature `f` of triangle `t` (closed meshes; the face normal
+    /// for an open mesh).
+    fn pseudo_normal(&self, t: u32, f: Feature) -> Vec3 {
+        match (f, self.closed) {
+            (Feature::Edge(k), true) => {
+                self.edge_pseudo[self.tri_edges[t as usize][k as usize] as usize]
+            }
+            (Feature::Vertex(k), true) => {
+                self.vertex_pseudo[self.triangles[t as usize][k as usize] as usize]
+            }
+            _ => self.tri_normal[t as usize],
+        }
+    }
+
+    /// The key of feature `f` of triangle `t`: the triangle id for faces, then edges, then
+    /// vertices.
+    fn feature_key(&self, t: u32, f: Feature) -> u32 {
+        let ntri = self.triangles.len() as u32;
+        match f {
+            Feature::Face => t,
+            Feature::Edge(k) => ntri + self.tri_edges[t as usize][k as usize],
+            Feature::Vertex(k) => {
+                ntri + self.edge_vertices.len() as u32 + self.triangles[t as usize][k as usize]
+            }
+        }
     }
 
     /// The contacts of a sphere with the triangles `tris` only (a superset of those it
     /// touches, e.g. from [`TriMesh::triangles_near`] with a margin), appended to `out` sorted
     /// by feature key: faces always count; an edge once, and only if no triangle on it touches
     /// on its face; a vertex once, and only if no face or counted edge around it touches.
+    ///
+    /// Walls are solid, whatever the depth (within the listed triangles). `side` is the side the
+    /// sphere touched this mesh from in the last step (a unit vector in the mesh frame, `None`
+    /// for a new contact); the return value is the side to pass next step (`None` once the
+    /// sphere no longer touches).
+    /// - A **closed** mesh is a solid: a sphere whose centre is inside (the pseudo-normal test
+    ///   at the closest point), or beyond the far face of a thin solid it touched from the other
+    ///   side, gets one contact with overlap r + depth pushing it out through the nearest
+    ///   feature that faces the side it came from, so a sphere pressed through a thin blade
+    ///   goes back the way it came; outside, only the features it sees from their front count
+    ///   (no push from the far face of a thin blade).
+    /// - An **open** sheet is two-sided, but a sphere keeps the side it came from while it
+    ///   touches: a face it has crossed pushes it back with overlap r + depth, never out
+    ///   through the other side.
     pub fn contacts_among(
         &self,
         p: Vec3,
         r: f64,
         tris: &[u32],
+        side: Option<Vec3>,
         scratch: &mut ContactScratch,
         out: &mut Vec<MeshHit>,
-    ) {
-        let cand = &mut scratch.cand;
-        cand.clear();
-        let r2 = r * r;
+    ) -> Option<Vec3> {
+        let all = &mut scratch.all;
+        all.clear();
         for &t in tris {
             let [a, b, c] = self.triangles[t as usize].map(|v| self.vertices[v as usize]);
             let (q, f) = closest_point_on_triangle(p, a, b, c);
-            let d2 = (p - q).norm2();
-            if d2 < r2 {
-                cand.push((t, f, q, d2));
+            all.push((t, f, q, (p - q).norm2(), false));
+        }
+        // The closest listed point (ties: the lower triangle id, `tris` ascending).
+        let closest = all
+            .iter()
+            .copied()
+            .reduce(|a, b| if b.3 < a.3 { b } else { a })?;
+        let r2 = r * r;
+        let cand = &mut scratch.cand;
+        cand.clear();
+        let mut keep_side = None;
+        if self.closed {
+            let (t, f, q, d2, _) = closest;
+            let inside = d2 > 0.0 && (p - q).dot(self.pseudo_normal(t, f)) < 0.0;
+            // Through: a sphere that touched from side s now has its centre beyond the far
+            // face of a thin solid (it was pressed through while in contact).
+            let through = d2 < r2 && side.is_some_and(|s| (p - q).dot(s) < 0.0);
+            if inside || through {
+                // Out through the nearest feature facing the side it came from.
+                let pick = side
+                    .and_then(|s| {
+                        all.iter()
+                            .copied()
+                            .filter(|c| self.pseudo_normal(c.0, c.1).dot(s) > 0.0)
+                            .reduce(|a, b| if b.3 < a.3 { b } else { a })
+                    })
+                    .unwrap_or(closest);
+                let (t, f, q, d2, _) = pick;
+                let d = d2.sqrt();
+                let pn = self.pseudo_normal(t, f);
+                out.push(MeshHit {
+                    key: self.feature_key(t, f),
+                    point: q,
+                    normal: if d > 1e-14 * r { (q - p) / d } else { pn },
+                    overlap: r + d,
+                });
+                return Some(side.unwrap_or(pn));
+            }
+            cand.extend(
+                all.iter()
+                    .copied()
+                    .filter(|c| c.3 < r2 && (p - c.2).dot(self.tri_normal[c.0 as usize]) > 0.0),
+            );
+        } else {
+            let s = side.unwrap_or_else(|| {
+                let (t, _, q, d2, _) = closest;
+                if d2 > 0.0 {
+                    (p - q) / d2.sqrt()
+                } else {
+                    self.tri_normal[t as usize]
+                }
+            });
+            for &(t, f, q, d2, _) in all.iter() {
+                let n = self.tri_normal[t as usize];
+                let facing = if n.dot(s) >= 0.0 { 1.0 } else { -1.0 };
+                if f == Feature::Face && (p - q).dot(n) * facing < 0.0 {
+                    cand.push((t, f, q, d2, true));
+                    keep_side = Some(s);
+                } else if d2 < r2 {
+                    cand.push((t, f, q, d2, false));
+                }
             }
         }
         if cand.is_empty() {
-            return;
+            return None;
         }
         let ntri = self.triangles.len() as u32;
         let nedge = self.edge_vertices.len() as u32;
-        let face_touch = |t: u32, cand: &[(u32, Feature, Vec3, f64)]| {
-            cand.iter().any(|c| c.0 == t && c.1 == Feature::Face)
-        };
-        let closer = |t: u32, d2: f64, cand: &[(u32, Feature, Vec3, f64)]| {
+        let face_touch =
+            |t: u32, cand: &[Candidate]| cand.iter().any(|c| c.0 == t && c.1 == Feature::Face);
+        let closer = |t: u32, d2: f64, cand: &[Candidate]| {
             cand.iter().any(|c| c.0 == t && c.3 < d2 * (1.0 - 1e-9))
         };
         let first = out.len();
         // Faces always count.
-        for &(t, f, q, d2) in cand.iter() {
+        for &(t, f, q, d2, crossed) in cand.iter() {
             if f == Feature::Face {
-                out.push(self.hit(t, p, q, d2, r, t));
+                out.push(if crossed {
+                    let n = self.tri_normal[t as usize];
+                    MeshHit {
+                        key: t,
+                        point: q,
+                        normal: if (p - q).dot(n) < 0.0 { n } else { -n },
+                        overlap: r + d2.sqrt(),
+                    }
+                } else {
+                    self.hit(t, p, q, d2, r, t)
+                });
             }
         }
         // An edge counts once, and only if no triangle on it touches on its face.
         let mut edges: Vec<u32> = Vec::new();
-        for &(t, f, q, d2) in cand.iter() {
+        for &(t, f, q, d2, _) in cand.iter() {
             if let Feature::Edge(k) = f {
                 let e = self.tri_edges[t as usize][k as usize];
                 // A triangle on the edge that came closer than the edge shadows it (a flat
@@ -551,7 +826,7 @@ impl TriMesh {
         }
         // A vertex counts once, and only if no face or edge around it touches.
         let mut verts: Vec<u32> = Vec::new();
-        for &(t, f, q, d2) in cand.iter() {
+        for &(t, f, q, d2, _) in cand.iter() {
             if let Feature::Vertex(k) = f {
                 let v = self.triangles[t as usize][k as usize];
                 if self.vertex_concave[v as usize]
@@ -573,6 +848,12 @@ impl TriMesh {
             }
         }
         out[first..].sort_by_key(|h| h.key);
+        // The side for the next step: kept while a crossed face holds the sphere, else the
+        // normal of the deepest contact.
+        let deepest = out[first..]
+            .iter()
+            .reduce(|a, b| if b.overlap > a.overlap { b } else { a })?;
+        Some(keep_side.unwrap_or(deepest.normal))
     }
 
     fn hit(&self, t: u32, p: Vec3, q: Vec3, d2: f64, r: f64, key: u32) -> MeshHit {
@@ -686,5 +967,54 @@ mod tests {
             assert_eq!(h.len(), 1, "at ({x},{y}): {h:?}");
             assert!((h[0].overlap - 0.02).abs() < 1e-12);
         }
+    }
+
+    /// The inside test against the analytic answer: a box (no grid; the point at the centre
+    /// sends its ray through the diagonal of a split face, so the winding number decides), an
+    /// inward-wound box (turned outwards), a ring with a grid (inside the annulus's material,
+    /// not in the bore), and an open sheet (never inside).
+    #[test]
+    fn inside_test_matches_the_solid() {
+        let b = TriMesh::cuboid(Vec3::new(1.0, 0.5, 0.25));
+        assert!(b.is_closed());
+        assert!(b.contains(Vec3::ZERO));
+        assert!(b.contains(Vec3::new(0.9, -0.4, 0.2)));
+        assert!(!b.contains(Vec3::new(1.1, 0.0, 0.0)));
+        assert!(!b.contains(Vec3::new(0.3, 0.6, 0.0)));
+        assert!(!b.contains(Vec3::new(-1.01, 0.1, 0.1)));
+        let flipped: Vec<[u32; 3]> = b.triangles.iter().map(|t| [t[0], t[2], t[1]]).collect();
+        let f = TriMesh::new(b.vertices.clone(), flipped).unwrap();
+        assert_eq!(
+            f.triangles, b.triangles,
+            "an inward-wound closed mesh is turned outwards"
+        );
+        let ring = TriMesh::ring(1.0, 2.0, 0.5, 64).unwrap();
+        assert!(ring.is_closed() && ring.grid.is_some());
+        for k in 0..16 {
+            let th = 0.4 * k as f64;
+            let at = |rho: f64, z: f64| Vec3::new(rho * th.cos(), rho * th.sin(), z);
+            assert!(ring.contains(at(1.5, 0.1)), "annulus at θ = {th}");
+            assert!(!ring.contains(at(0.5, 0.1)), "bore at θ = {th}");
+            assert!(!ring.contains(at(1.5, 0.6)), "above at θ = {th}");
+        }
+        assert!(!TriMesh::rectangle(1.0, 1.0).is_closed());
+        assert!(!TriMesh::rectangle(1.0, 1.0).contains(Vec3::ZERO));
+    }
+
+    /// A sphere outside a thin closed blade touches only the face it sees from the front: the
+    /// far face, closer than the radius, does not add a second push (hand geometry: blade
+    /// 0.02 thick, sphere r = 0.1 at 0.05 above the top face → one contact, overlap 0.05).
+    #[test]
+    fn a_thin_solid_is_touched_on_its_near_face_only() {
+        let m = TriMesh::cuboid(Vec3::new(1.0, 1.0, 0.01));
+        let h = contacts(&m, Vec3::new(0.2, 0.1, 0.06), 0.1);
+        assert_eq!(h.len(), 1, "{h:?}");
+        assert!((h[0].overlap - 0.05).abs() < 1e-12);
+        assert!((h[0].normal - Vec3::new(0.0, 0.0, 1.0)).norm() < 1e-12);
+        // Inside, new contact: pushed out through the nearest face with overlap r + depth.
+        let h = contacts(&m, Vec3::new(0.2, 0.1, 0.004), 0.1);
+        assert_eq!(h.len(), 1, "{h:?}");
+        assert!((h[0].overlap - 0.106).abs() < 1e-12, "{h:?}");
+        assert!((h[0].normal - Vec3::new(0.0, 0.0, 1.0)).norm() < 1e-12);
     }
 }

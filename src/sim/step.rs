@@ -112,6 +112,8 @@ struct WallOut {
     t: Vec3,
     /// Torque on the wall about its origin.
     tw: Vec3,
+    /// The side the particle touches the wall from (mesh frame; see `TriMesh::contacts_among`).
+    side: Vec3,
 }
 
 /// Advances a [`System`]; owns only scratch buffers and the thread pool.
@@ -343,6 +345,7 @@ impl Stepper {
             sys.wall_contacts.keys.clear();
             sys.wall_contacts.xi.clear();
             sys.wall_contacts.roll.clear();
+            sys.wall_contacts.side.clear();
             return;
         }
         self.poses.clear();
@@ -459,8 +462,11 @@ impl Stepper {
                     let pose = &poses[w];
                     let wall = &walls[w];
                     hits.clear();
-                    wall.mesh
-                        .contacts_among(pose.to_local(x), r, &tris, &mut scratch, &mut hits);
+                    let side = old.side_of(i as u32, WallId(w as u32));
+                    let side = wall
+                        .mesh
+                        .contacts_among(pose.to_local(x), r, &tris, side, &mut scratch, &mut hits)
+                        .unwrap_or(Vec3::ZERO);
                     for h in &hits {
                         let nw = pose.rotation.mul_vec(h.normal); // wall → particle
                         let q = pose.to_world(h.point);
@@ -487,6 +493,7 @@ impl Stepper {
                             f: o.force,
                             t: (cpt - x).cross(o.tangential) + o.rolling_torque,
                             tw: (cpt - pose.origin).cross(-o.force) - o.rolling_torque,
+                            side,
                         });
                     }
                 }
@@ -496,11 +503,13 @@ impl Stepper {
         wc.keys.clear();
         wc.xi.clear();
         wc.roll.clear();
+        wc.side.clear();
         for chunk in &self.wall_chunks {
             for o in chunk {
                 wc.keys.push(o.key);
                 wc.xi.push(o.xi);
                 wc.roll.push(o.roll);
+                wc.side.push(o.side);
                 let r = &mut sys.walls[o.key.1.idx()].reaction;
                 r.force -= o.f;
                 r.torque += o.tw;

@@ -161,6 +161,10 @@ pub struct WallContacts {
     pub xi: Vec<Vec3>,
     /// Rolling-spring torque on the particle of each contact, N m.
     pub roll: Vec<Vec3>,
+    /// The side the particle touches the wall from, a unit vector in the mesh frame (the same
+    /// for every contact of one particle with one wall): what keeps a sphere pressed deep into
+    /// a wall on the side it came from ([`super::mesh::TriMesh::contacts_among`]).
+    pub side: Vec<Vec3>,
 }
 
 impl WallContacts {
@@ -173,6 +177,14 @@ impl WallContacts {
         match self.keys.binary_search(&key) {
             Ok(k) => (self.xi[k], self.roll.get(k).copied().unwrap_or(Vec3::ZERO)),
             Err(_) => (Vec3::ZERO, Vec3::ZERO),
+        }
+    }
+    /// The side particle `i` touched wall `w` from in the last step, if it touched it.
+    pub fn side_of(&self, i: u32, w: WallId) -> Option<Vec3> {
+        let k = self.keys.partition_point(|k| (k.0, k.1) < (i, w));
+        match self.keys.get(k) {
+            Some(key) if key.0 == i && key.1 == w => self.side.get(k).copied(),
+            _ => None,
         }
     }
 }
