@@ -86,6 +86,11 @@ pub struct RunStats {
     pub particles: usize,
     /// Particles frozen on leaving the domain.
     pub particles_lost: usize,
+    /// Particles whose centre is inside a closed wall or tool at the end
+    /// ([`particles_inside_tools`]); 0 when the walls are solid.
+    pub particles_inside_tools: usize,
+    /// The largest such count at any sample of the run.
+    pub particles_inside_tools_max: usize,
     /// Steps taken.
     pub steps: u64,
     /// Time step, s.
@@ -163,6 +168,26 @@ impl EnergyGuard {
     }
 }
 
+/// The particles whose centre lies inside a closed wall or tool of `sys` (at its pose now): a
+/// sphere that tunnelled into a blade, an anvil or a support plate. Counted at every sample and
+/// at the end of a run ([`RunStats::particles_inside_tools`]).
+pub fn particles_inside_tools(sys: &System) -> usize {
+    let poses: Vec<_> = sys
+        .walls
+        .iter()
+        .map(|w| w.motion.pose(sys.time_s))
+        .collect();
+    let p = &sys.particles;
+    (0..p.len())
+        .filter(|&i| {
+            sys.walls
+                .iter()
+                .zip(&poses)
+                .any(|(w, pose)| w.mesh.is_closed() && w.mesh.contains(pose.to_local(p.pos[i])))
+        })
+        .count()
+}
+
 /// Options of [`drive`].
 pub struct RunOptions<'a> {
     /// Worker threads.
@@ -231,6 +256,7 @@ pub fn drive<P: Protocol>(
     let mut last_snap = sys.steps;
     let guard = EnergyGuard::new(sys);
     let (mut wall_work, mut last_sample_t) = (0.0, sys.time_s);
+    let mut inside_max = particles_inside_tools(sys);
     while sys.steps < schedule.end_step {
         let every = schedule.sample_every;
         let next_sample = (sys.steps / every + 1) * every;
@@ -256,6 +282,7 @@ pub fn drive<P: Protocol>(
                 status = RunStatus::Unstable(m);
                 break;
             }
+            inside_max = inside_max.max(particles_inside_tools(sys));
             let control = protocol.sample(sys, walls, &mut schedule);
             if let Some(cb) = opts.progress.as_mut() {
                 cb(sys.time_s, schedule.end_step as f64 * dt);
@@ -290,6 +317,8 @@ pub fn drive<P: Protocol>(
         bonds_broken_tensile: tensile,
         particles: sys.particles.len(),
         particles_lost: sys.lost.len(),
+        particles_inside_tools: particles_inside_tools(sys),
+        particles_inside_tools_max: inside_max.max(particles_inside_tools(sys)),
         steps,
         dt_s: dt,
         simulated_s: sys.time_s,

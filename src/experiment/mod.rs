@@ -21,12 +21,14 @@ pub use calibrate::{
 };
 pub use cut::{run_cut, CutConfig, CutFixture, CutResult, FaceConfig};
 pub use driver::{
-    drive, Control, EnergyGuard, Protocol, RunOptions, RunStats, RunStatus, Schedule,
+    drive, particles_inside_tools, Control, EnergyGuard, Protocol, RunOptions, RunStats, RunStatus,
+    Schedule,
 };
 pub use scenario::{
     build_system, tool_material, BondPairConfig, BondsConfig, Built, ClampConfig, ClampEnds,
-    ContactLawKind, GeometryConfig, GeometryFormat, MaterialsConfig, OutputConfig, Scenario,
-    ScenarioFile, ShearConfig, SimulationConfig, WallConfig, WallShape, TOOL_MATERIAL_NAME,
+    ContactLawKind, ContactPairConfig, ContactsConfig, GeometryConfig, GeometryFormat,
+    MaterialsConfig, OutputConfig, Scenario, ScenarioFile, ShearConfig, SimulationConfig,
+    WallConfig, WallShape, TOOL_MATERIAL_NAME,
 };
 pub use setup::{
     check_runnable, preflight, prepare, Estimate, Prepared, Test, MAX_STEPS_UNCONFIRMED,

@@ -17,8 +17,8 @@ use crate::sim::TriMesh;
 use crate::sim::Vec3;
 use crate::sim::{check_time_step, time_step_limits, TimeStepLimits};
 use crate::sim::{
-    non_negative, positive, BondClass, BondClassEntry, BondParams, Material, MaterialEntry,
-    MaterialTable,
+    non_negative, positive, BondClass, BondClassEntry, BondParams, ContactPairParams, Material,
+    MaterialEntry, MaterialTable,
 };
 use crate::sim::{read_lammps_data, read_table, FileGeometry};
 use crate::sim::{BondFormation, SimParams, System};
@@ -180,6 +180,32 @@ pub struct BondsConfig {
     /// Classes of their own for named material pairs (after the three above, in order).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub pairs: Vec<BondPairConfig>,
+    /// Whether bonds resist twisting and bending (parallel bonds); `false` makes every bond
+    /// force-only (Yade CohFrict without moments). Default true.
+    pub moments: bool,
+}
+
+/// `[[contacts.pairs]]`: contact parameters of one material pair for either contact law,
+/// replacing the values derived from the two materials and `[simulation]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactPairConfig {
+    /// The two materials: a particle material (`el1`, `el2`, `ip`, an `other` name), `tool`
+    /// (walls and tools), or `tissue` for every particle material. Later entries override
+    /// earlier ones (`["tissue", "tissue"]` then `["el1", "el1"]`).
+    pub materials: [String; 2],
+    /// The values to use (fields left out keep the derived ones).
+    #[serde(default)]
+    pub params: ContactPairParams,
+}
+
+/// `[contacts]`: contact parameters per material pair.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactsConfig {
+    /// Pair entries, applied in order.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub pairs: Vec<ContactPairConfig>,
 }
 
 impl Default for BondsConfig {
@@ -194,6 +220,7 @@ impl Default for BondsConfig {
             el_ip: BondParams::default(),
             ip_ip: BondParams::default(),
             pairs: Vec::new(),
+            moments: true,
         }
     }
 }
@@ -356,6 +383,8 @@ pub struct Scenario {
     pub materials: MaterialsConfig,
     /// `[bonds]`.
     pub bonds: BondsConfig,
+    /// `[contacts]`: contact parameters per material pair.
+    pub contacts: ContactsConfig,
     /// `[clamps]`.
     pub clamps: ClampConfig,
     /// `[shear]`: the shear test; without it (and without `[tool]`) the scenario runs for
@@ -513,6 +542,19 @@ impl Scenario {
             }
             p.params.validate(&format!("bonds.pairs[{k}].params"))?;
         }
+        let mut contact_names = names.clone();
+        contact_names.extend([TOOL_MATERIAL_NAME.to_string(), "tissue".to_string()]);
+        for (k, p) in self.contacts.pairs.iter().enumerate() {
+            for m in &p.materials {
+                if !contact_names.contains(m) {
+                    return Err(Error::param(
+                        format!("contacts.pairs[{k}].materials"),
+                        format!("`{m}` is not a material ({})", contact_names.join(", ")),
+                    ));
+                }
+            }
+            p.params.validate(&format!("contacts.pairs[{k}].params"))?;
+        }
         non_negative("clamps.length_m", self.clamps.length_m)?;
         if let Some(s) = &self.shear {
             positive("shear.blade_speed_m_s", s.blade_speed_m_s)?;
@@ -628,7 +670,28 @@ impl Scenario {
                 params: p.params,
             });
         }
-        MaterialTable::with_classes(entries, classes, class_of)
+        if !b.moments {
+            for c in classes.iter_mut() {
+                c.params.moments = false;
+            }
+        }
+        let mut table = MaterialTable::with_classes(entries, classes, class_of)?;
+        // Contact pairs, in order; `tissue` stands for every particle material.
+        let group = |table: &MaterialTable, name: &str| -> Vec<u8> {
+            if name == "tissue" {
+                (0..names.len() as u8).collect()
+            } else {
+                table.index(name).into_iter().collect()
+            }
+        };
+        for p in &self.contacts.pairs {
+            for a in group(&table, &p.materials[0]) {
+                for b in group(&table, &p.materials[1]) {
+                    table.set_pair(a, b, &p.params);
+                }
+            }
+        }
+        Ok(table)
     }
 
     /// The simulation parameters with time step `dt_s`.
@@ -892,6 +955,92 @@ motion = { position_m = [0.0, 0.0, -3.0e-4] }
             .to_string();
         assert!(
             e.contains("bonds.pairs[1].materials") && e.contains("xylem"),
+            "{e}"
+        );
+    }
+
+    /// Contact parameters per material pair, for both laws: a linear EL1–EL1 pair with
+    /// kn = 1000 N/m and a tissue–steel pair with kn = 3000 N/m; then Hertz–Mindlin with the
+    /// tissue–steel E* set. Two EL1 spheres overlap by δ₁ = 2 µm, a third (IP) one presses a
+    /// floor by δ₂ = 3 µm; all start at rest, so after one step (no dashpots) the forces are
+    /// the springs' at the initial overlaps: kn δ (hand: 1000 × 2e-6 = 2.0e-3 N between the
+    /// pair, 3000 × 3e-6 = 9.0e-3 N from the floor) and (4/3) E* √r δ^1.5 for the floor
+    /// (R* = r against a wall).
+    #[test]
+    fn contact_pairs_set_each_pairs_stiffness() {
+        let dir = tempfile::tempdir().unwrap();
+        let r: f64 = 2.5e-4;
+        std::fs::write(
+            dir.path().join("p.txt"),
+            format!(
+                "id type x y z radius\n1 1 0 0 1e-3 {r}\n2 1 {} 0 1e-3 {r}\n3 3 2e-3 0 {} {r}\n",
+                2.0 * r - 2e-6,
+                r - 3e-6
+            ),
+        )
+        .unwrap();
+        let text = |law: &str, pairs: &str| {
+            format!(
+                r#"
+[simulation]
+contact_law = "{law}"
+dt_s = 1e-8
+viscous_damping = false
+end_time_s = 1e-6
+
+[geometry]
+file = "p.txt"
+format = "table"
+
+[[walls]]
+name = "floor"
+shape = "rectangle"
+half_extents_m = [1.0e-2, 1.0e-2, 0.0]
+
+{pairs}
+"#
+            )
+        };
+        let pairs = r#"
+[[contacts.pairs]]
+materials = ["tissue", "tissue"]
+params = { normal_stiffness_n_m = 500.0 }
+
+[[contacts.pairs]]
+materials = ["el1", "el1"]
+params = { normal_stiffness_n_m = 1000.0 }
+
+[[contacts.pairs]]
+materials = ["tissue", "tool"]
+params = { normal_stiffness_n_m = 3000.0, effective_youngs_modulus_pa = 2.0e7 }
+"#;
+        let run = |law: &str| {
+            let sc = Scenario::parse(Path::new("c.toml"), &text(law, pairs)).unwrap();
+            let mut sys = build_system(&sc, dir.path()).unwrap().system;
+            crate::sim::Stepper::new(1).unwrap().step(&mut sys).unwrap();
+            sys.particles.force.clone()
+        };
+        let f = run("linear");
+        assert!((f[1].x - 2.0e-3).abs() < 1e-9, "{:?}", f[1]);
+        assert!((f[0].x + 2.0e-3).abs() < 1e-9, "{:?}", f[0]);
+        assert!((f[2].z - 9.0e-3).abs() < 1e-9, "{:?}", f[2]);
+        let f = run("hertz_mindlin");
+        let expect = 4.0 / 3.0 * 2.0e7 * r.sqrt() * 3e-6f64.powf(1.5);
+        assert!(
+            (f[2].z - expect).abs() < 1e-6 * expect,
+            "{:?} vs {expect}",
+            f[2]
+        );
+        // A pair naming an unknown material names the key.
+        let bad = text(
+            "linear",
+            &pairs.replace("[\"el1\", \"el1\"]", "[\"el1\", \"wood\"]"),
+        );
+        let e = Scenario::parse(Path::new("c.toml"), &bad)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("contacts.pairs[1].materials") && e.contains("wood"),
             "{e}"
         );
     }

@@ -83,15 +83,17 @@ pub struct BondLink {
     pub damping: [f64; 4],
 }
 
-/// Stiffnesses of one bond: (k̄n·A, k̄s·A, k̄s·J, k̄n·I) in N/m and N m/rad.
+/// Stiffnesses of one bond: (k̄n·A, k̄s·A, k̄s·J, k̄n·I) in N/m and N m/rad; the last two are 0
+/// for a force-only bond (`BondParams::moments` false), which then never carries a moment.
 #[inline(always)]
 pub fn bond_stiffness(radius: f64, p: &BondParams) -> (f64, f64, f64, f64) {
     let (a, ib, jb) = bond_section(radius);
+    let m = if p.moments { 1.0 } else { 0.0 };
     (
         p.normal_stiffness_n_m3 * a,
         p.shear_stiffness_n_m3 * a,
-        p.shear_stiffness_n_m3 * jb,
-        p.normal_stiffness_n_m3 * ib,
+        m * p.shear_stiffness_n_m3 * jb,
+        m * p.normal_stiffness_n_m3 * ib,
     )
 }
 

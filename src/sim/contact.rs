@@ -97,7 +97,20 @@ pub fn contact_force(
         ContactLaw::Linear {
             normal_stiffness_n_m: kn,
             shear_stiffness_n_m: ks,
-        } => (kn * d, kn, ks, ks, 2.0),
+        } => {
+            // A pair may set its own stiffnesses (`[[contacts.pairs]]`); 0 = the law's.
+            let kn = if c.pair.normal_stiffness_n_m > 0.0 {
+                c.pair.normal_stiffness_n_m
+            } else {
+                kn
+            };
+            let ks = if c.pair.shear_stiffness_n_m > 0.0 {
+                c.pair.shear_stiffness_n_m
+            } else {
+                ks
+            };
+            (kn * d, kn, ks, ks, 2.0)
+        }
     };
     let vn = c.v_rel.dot(n);
     let vt = c.v_rel - n * vn;
@@ -199,7 +212,19 @@ pub fn contact_energy(
         ContactLaw::Linear {
             normal_stiffness_n_m: kn,
             shear_stiffness_n_m: ks,
-        } => 0.5 * kn * overlap * overlap + 0.5 * ks * xi.norm2(),
+        } => {
+            let kn = if pair.normal_stiffness_n_m > 0.0 {
+                pair.normal_stiffness_n_m
+            } else {
+                kn
+            };
+            let ks = if pair.shear_stiffness_n_m > 0.0 {
+                pair.shear_stiffness_n_m
+            } else {
+                ks
+            };
+            0.5 * kn * overlap * overlap + 0.5 * ks * xi.norm2()
+        }
     }
 }
 
@@ -215,6 +240,7 @@ mod tests {
             beta: 0.0,
             friction: 0.5,
             rolling_friction: 0.0,
+            ..PairConstants::default()
         };
         let c = ContactInput {
             overlap: 1e-5,
@@ -246,6 +272,7 @@ mod tests {
             beta: 0.0,
             friction: 0.5,
             rolling_friction: 0.05,
+            ..PairConstants::default()
         };
         let (r_star, overlap, dt, w) = (1.25e-4, 1e-5, 1e-7, 2.0);
         let mut c = ContactInput {

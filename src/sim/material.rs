@@ -106,6 +106,11 @@ pub struct BondParams {
     pub normal_strength_pa: f64,
     /// Critical shear stress τc, Pa. Default 1.352e6 (calibrated jointly with σc).
     pub shear_strength_pa: f64,
+    /// Whether the bond resists twisting and bending (a parallel bond); without, it carries
+    /// forces only, as Yade's CohFrict bonds without moments. Set for every class by
+    /// `[bonds] moments`. Default true.
+    #[serde(skip)]
+    pub moments: bool,
 }
 
 impl Default for BondParams {
@@ -115,6 +120,7 @@ impl Default for BondParams {
             shear_stiffness_n_m3: 1.0e10,
             normal_strength_pa: 1.352e6,
             shear_strength_pa: 1.352e6,
+            moments: true,
         }
     }
 }
@@ -187,6 +193,87 @@ pub struct PairConstants {
     pub friction: f64,
     /// Rolling friction coefficient (the smaller of the two).
     pub rolling_friction: f64,
+    /// Normal stiffness of the linear law for this pair, N/m; 0 = the law's own
+    /// (`ContactLaw::Linear`).
+    pub normal_stiffness_n_m: f64,
+    /// Tangential stiffness of the linear law for this pair, N/m; 0 = the law's own.
+    pub shear_stiffness_n_m: f64,
+}
+
+/// Contact parameters of one material pair that replace the values derived from the two
+/// materials (`[[contacts.pairs]]`): every field left out keeps the derived value — E* and G*
+/// from the two materials' E and ν, the restitution, friction and rolling friction as
+/// [`MaterialTable::with_classes`] combines them, the linear law's stiffnesses from
+/// `[simulation]`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactPairParams {
+    /// Normal stiffness of the linear law, N/m (Yade's `kn`). Default: `[simulation]
+    /// linear_normal_stiffness_n_m`.
+    pub normal_stiffness_n_m: Option<f64>,
+    /// Tangential stiffness of the linear law, N/m. Default: `[simulation]
+    /// linear_shear_stiffness_n_m`.
+    pub shear_stiffness_n_m: Option<f64>,
+    /// Effective Young's modulus E* of the Hertz–Mindlin law, Pa. Default: from the materials.
+    pub effective_youngs_modulus_pa: Option<f64>,
+    /// Effective shear modulus G* of the Hertz–Mindlin law, Pa. Default: from the materials.
+    pub effective_shear_modulus_pa: Option<f64>,
+    /// Coefficient of restitution, 0 < e ≤ 1 (both laws). Default: from the materials.
+    pub restitution: Option<f64>,
+    /// Static friction coefficient (both laws). Default: from the materials.
+    pub friction: Option<f64>,
+    /// Rolling friction coefficient (both laws). Default: from the materials.
+    pub rolling_friction: Option<f64>,
+}
+
+impl ContactPairParams {
+    /// Checks the ranges of the values given; `key` names the TOML table.
+    pub fn validate(&self, key: &str) -> Result<()> {
+        for (name, v) in [
+            ("normal_stiffness_n_m", self.normal_stiffness_n_m),
+            ("shear_stiffness_n_m", self.shear_stiffness_n_m),
+            (
+                "effective_youngs_modulus_pa",
+                self.effective_youngs_modulus_pa,
+            ),
+            (
+                "effective_shear_modulus_pa",
+                self.effective_shear_modulus_pa,
+            ),
+        ] {
+            if let Some(v) = v {
+                positive(&format!("{key}.{name}"), v)?;
+            }
+        }
+        if let Some(e) = self.restitution {
+            if !(e > 0.0 && e <= 1.0) {
+                return Err(Error::param(
+                    format!("{key}.restitution"),
+                    format!("must be in (0, 1], got {e}"),
+                ));
+            }
+        }
+        if let Some(v) = self.friction {
+            non_negative(&format!("{key}.friction"), v)?;
+        }
+        if let Some(v) = self.rolling_friction {
+            non_negative(&format!("{key}.rolling_friction"), v)?;
+        }
+        Ok(())
+    }
+
+    /// `c` with the given values replacing the derived ones.
+    pub fn apply(&self, c: &PairConstants) -> PairConstants {
+        PairConstants {
+            e_star: self.effective_youngs_modulus_pa.unwrap_or(c.e_star),
+            g_star: self.effective_shear_modulus_pa.unwrap_or(c.g_star),
+            beta: self.restitution.map_or(c.beta, beta_from_restitution),
+            friction: self.friction.unwrap_or(c.friction),
+            rolling_friction: self.rolling_friction.unwrap_or(c.rolling_friction),
+            normal_stiffness_n_m: self.normal_stiffness_n_m.unwrap_or(c.normal_stiffness_n_m),
+            shear_stiffness_n_m: self.shear_stiffness_n_m.unwrap_or(c.shear_stiffness_n_m),
+        }
+    }
 }
 
 /// A material of a [`MaterialTable`]: its name, properties and whether it is a body's (a wall,
@@ -341,6 +428,8 @@ impl MaterialTable {
                     beta: beta_from_restitution(e),
                     friction: mu,
                     rolling_friction: mur,
+                    normal_stiffness_n_m: 0.0,
+                    shear_stiffness_n_m: 0.0,
                 };
             }
         }
@@ -373,6 +462,24 @@ impl MaterialTable {
     #[inline]
     pub fn bond_class(&self, a: u8, b: u8) -> u32 {
         self.class_of[a as usize * self.n + b as usize]
+    }
+
+    /// Replaces the contact constants of the pair `a`–`b` (both orders) by `params` applied
+    /// to them.
+    pub fn set_pair(&mut self, a: u8, b: u8, params: &ContactPairParams) {
+        let (a, b) = (a as usize, b as usize);
+        let c = params.apply(&self.pairs[a * self.n + b]);
+        self.pairs[a * self.n + b] = c;
+        self.pairs[b * self.n + a] = c;
+    }
+
+    /// The largest linear stiffness (normal or tangential) a pair sets for itself, N/m (0 when
+    /// every pair uses the law's own).
+    pub fn max_pair_linear_stiffness(&self) -> f64 {
+        self.pairs
+            .iter()
+            .map(|c| c.normal_stiffness_n_m.max(c.shear_stiffness_n_m))
+            .fold(0.0, f64::max)
     }
 
     /// The contact constants of a pair of materials.

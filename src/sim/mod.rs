@@ -32,8 +32,8 @@ pub use contact::{contact_force, ContactInput, ContactLaw, ContactOutput};
 pub use geometry::{read_lammps_data, read_table, FileGeometry, FileParticle};
 pub use ids::{BondId, ParticleId, WallId};
 pub use material::{
-    beta_from_restitution, non_negative, positive, BondClass, BondClassEntry, BondParams, Material,
-    MaterialEntry, MaterialTable, PairConstants,
+    beta_from_restitution, non_negative, positive, BondClass, BondClassEntry, BondParams,
+    ContactPairParams, Material, MaterialEntry, MaterialTable, PairConstants,
 };
 pub use mesh::{closest_point_on_triangle, ContactScratch, Feature, MeshHit, TriMesh};
 pub use neighbour::{pairs_within, PairList};

@@ -82,7 +82,8 @@ pub fn time_step_limits(sys: &System) -> TimeStepLimits {
         } => {
             // Up to six simultaneous contacts on the lightest particle.
             let mmin = p.mass.iter().cloned().fold(f64::INFINITY, f64::min);
-            2.0 * damp / ((1.0 + sys.params.local_damping) * 2.0 * 6.0 * kn.max(ks) / mmin).sqrt()
+            let k = kn.max(ks).max(sys.materials.max_pair_linear_stiffness());
+            2.0 * damp / ((1.0 + sys.params.local_damping) * 2.0 * 6.0 * k / mmin).sqrt()
         }
     };
     TimeStepLimits {

@@ -94,7 +94,7 @@ pub fn conditions(sc: &Scenario) -> Vec<(String, String)> {
 
 /// Columns of a results row after the conditions: forces (docs/design.md's forces columns first),
 /// fracture, faces, run.
-pub const RESULT_COLUMNS: [&str; 44] = [
+pub const RESULT_COLUMNS: [&str; 46] = [
     "peak_radial_n",
     "peak_tangential_n",
     "peak_resultant_n",
@@ -118,6 +118,8 @@ pub const RESULT_COLUMNS: [&str; 44] = [
     "bonds_broken",
     "bonds_broken_tensile",
     "particles_lost",
+    "particles_inside_tools",
+    "particles_inside_tools_max",
     "faces_scored",
     "ra_c_px",
     "ra_c_um",
@@ -207,6 +209,8 @@ pub fn result_cells(r: &CutResult, faces: &FaceScores) -> Vec<(String, String)> 
         r.run.bonds_broken.to_string(),
         r.run.bonds_broken_tensile.to_string(),
         r.run.particles_lost.to_string(),
+        r.run.particles_inside_tools.to_string(),
+        r.run.particles_inside_tools_max.to_string(),
         format!("{}/{}", ok.len(), faces.rows.len()),
         mean(&|s| Some(s.roughness.ra_c_px)),
         um_mean(&|s| s.roughness.ra_c_px),
