@@ -1,11 +1,15 @@
 //! Solid walls: a sphere pressed into a wall far deeper than its radius comes back out on the
 //! side it entered — a closed box, a closed blade thinner than the sphere, an open sheet — and
-//! the shipped scenarios end with no sphere centre inside a closed tool.
+//! the shipped small shear and cut scenarios never have a sphere centre inside a closed tool;
+//! both protocols on particles and bonds read from a file, clamped by region.
 
+use cutface::experiment::{self, RunOptions, Scenario};
 use cutface::sim::{
     self, BondParams, Material, MaterialTable, Particles, RigidMotion, SimParams, Stepper, System,
     TriMesh, Vec3, Wall,
 };
+
+use crate::util;
 
 const R: f64 = 2.5e-4;
 
@@ -110,4 +114,102 @@ fn an_open_sheet_keeps_the_side_a_sphere_came_from() {
     sys.add_wall(Wall::new("sheet", sheet, RigidMotion::default(), 3));
     Stepper::new(1).unwrap().steps(&mut sys, 2_000).unwrap();
     assert!(sys.particles.vel[0].z < 0.0, "{:?}", sys.particles.vel[0]);
+}
+
+/// The particles of `file` (a shipped scenario) written as the geometry tables, unclamped, and
+/// the scenario rewritten to read them with the clamps given as two slabs over the same ends.
+fn from_file(file: &str, dir: &std::path::Path) -> (Scenario, Scenario) {
+    let path = util::fixtures().join("scenarios").join(file);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let sc = Scenario::parse(&path, &text).unwrap();
+    let built = experiment::build_system(&sc, &util::fixtures().join("scenarios")).unwrap();
+    let (atoms, bonds) = sim::geometry_tables(&built.system);
+    // Unclamped in the file: the regions must find the clamped ends again.
+    let atoms: String = atoms
+        .lines()
+        .map(|l| match l.strip_suffix(" 1") {
+            Some(s) => format!("{s} 0\n"),
+            None => format!("{l}\n"),
+        })
+        .collect();
+    std::fs::write(dir.join("p.txt"), atoms).unwrap();
+    std::fs::write(dir.join("b.txt"), bonds).unwrap();
+    let (lo, hi) = built.system.particles.bounds();
+    let l = sc.clamps.length_m;
+    // The length rule clamps centres with z < lo + l or z > hi − l; a slab is inclusive, so
+    // its inner bound is pulled in by 1 nm.
+    let regions = format!(
+        "[clamps]\n[[clamps.regions]]\naxis = \"z\"\nfrom_mm = -1.0\nto_mm = {}\n[[clamps.regions]]\naxis = \"z\"\nfrom_mm = {}\nto_mm = 100.0\n",
+        (lo.z + l) * 1e3 - 1e-6,
+        (hi.z - l) * 1e3 + 1e-6
+    );
+    let start = text.find("[clamps]").unwrap();
+    let end = start + text[start..].find("\n\n").unwrap();
+    let text = format!(
+        "[geometry]\nfile = \"p.txt\"\nformat = \"table\"\nbonds_file = \"b.txt\"\n\n{}{}{}",
+        &text[..start],
+        regions,
+        &text[end..]
+    );
+    (sc, Scenario::parse(&dir.join("f.toml"), &text).unwrap())
+}
+
+/// The shear protocol on particles and bonds read from a file, clamped by region: the same
+/// particles, clamps, bonds and walls as the generated stalk, hence the same peak (the file
+/// keeps the particle and bond order, so the run is the same one to rounding), and no sphere
+/// centre inside a closed tool (support plates, blade) at any sample.
+#[test]
+fn the_shear_test_runs_on_file_geometry_with_clamps_by_region() {
+    let dir = tempfile::tempdir().unwrap();
+    let (gen, file) = from_file("shear_small.toml", dir.path());
+    let mut a = experiment::prepare(&gen, &util::fixtures().join("scenarios")).unwrap();
+    let mut b = experiment::prepare(&file, dir.path()).unwrap();
+    assert_eq!(a.system.particles.fixed, b.system.particles.fixed);
+    assert_eq!(a.system.bonds.len(), b.system.bonds.len());
+    assert_eq!(a.system.walls.len(), b.system.walls.len());
+    let ra = experiment::run(&mut a, RunOptions::from_scenario(&gen)).unwrap();
+    let rb = experiment::run(&mut b, RunOptions::from_scenario(&file)).unwrap();
+    assert!(ra.peak_force_n > 1.0, "{}", ra.peak_force_n);
+    assert!(
+        (ra.peak_force_n - rb.peak_force_n).abs() < 0.02 * ra.peak_force_n,
+        "generated {} N vs file {} N",
+        ra.peak_force_n,
+        rb.peak_force_n
+    );
+    for r in [&ra, &rb] {
+        assert_eq!(r.run.particles_inside_tools_max, 0);
+        assert_eq!(r.run.particles_inside_tools, 0);
+    }
+}
+
+/// The cutting protocol on file geometry clamped by region: it runs, cuts like the generated
+/// stalk, and no sphere centre is ever inside the tool.
+#[test]
+fn the_cut_runs_on_file_geometry_with_clamps_by_region() {
+    let dir = tempfile::tempdir().unwrap();
+    let (gen, file) = from_file("cut_small.toml", dir.path());
+    let mut a = experiment::prepare(&gen, &util::fixtures().join("scenarios")).unwrap();
+    let mut b = experiment::prepare(&file, dir.path()).unwrap();
+    assert_eq!(a.system.particles.fixed, b.system.particles.fixed);
+    let ra = experiment::run_cut(&mut a, RunOptions::from_scenario(&gen)).unwrap();
+    let rb = experiment::run_cut(&mut b, RunOptions::from_scenario(&file)).unwrap();
+    assert_eq!(rb.run.status, experiment::RunStatus::Completed);
+    let (pa, pb) = (ra.peaks.resultant_n, rb.peaks.resultant_n);
+    assert!(
+        pa > 0.1 && (pa - pb).abs() < 0.05 * pa,
+        "generated {pa} N vs file {pb} N"
+    );
+    for r in [&ra, &rb] {
+        assert_eq!(r.run.particles_inside_tools_max, 0);
+    }
+}
+
+/// A clamp region that is neither a box nor a slab is refused naming its key.
+#[test]
+fn a_clamp_region_must_be_a_box_or_a_slab() {
+    let text = "[simulation]\nend_time_s = 1e-4\n[[clamps.regions]]\naxis = \"z\"\nfrom_mm = 0.0\n";
+    let e = Scenario::parse(std::path::Path::new("r.toml"), text)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("clamps.regions[0]") && e.contains("slab"), "{e}");
 }

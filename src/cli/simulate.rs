@@ -44,6 +44,11 @@ pub struct SimulateArgs {
     /// Re-run finished runs of a sweep instead of skipping them.
     #[arg(long)]
     no_resume: bool,
+    /// Instead of a run: write the scenario's particles and bonds (as built at t = 0) to
+    /// OUT/particles.txt and OUT/bonds.txt, the tables `[geometry] format = "table"` reads —
+    /// the same stalk for another code (tests/bench/blade_yade.py) or a later run.
+    #[arg(long)]
+    write_geometry: bool,
     /// Run even when the estimate asks for confirmation (over 10⁹ steps, or more threads
     /// than the machine has cores).
     #[arg(long)]
@@ -86,6 +91,21 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
     }
     let config = a.config[0].clone();
     let sf = ScenarioFile::load(&config)?;
+    if a.write_geometry {
+        let built = experiment::build_system(&sf.scenario, &sf.base_dir())
+            .with_context(|| format!("{}", config.display()))?;
+        let (atoms, bonds) = cutface::sim::geometry_tables(&built.system);
+        std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+        cutface::table::write_atomic(&a.out.join("particles.txt"), atoms.as_bytes())?;
+        cutface::table::write_atomic(&a.out.join("bonds.txt"), bonds.as_bytes())?;
+        println!(
+            "wrote {} particles and {} bonds to {}",
+            built.system.particles.len(),
+            built.system.bonds.intact_count(),
+            a.out.display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
     let threads = a.threads.unwrap_or(sf.scenario.simulation.threads);
     let est = experiment::preflight(&sf.scenario, &sf.base_dir(), threads, a.yes)
         .map_err(yes_flag)

@@ -91,6 +91,13 @@ pub struct RunStats {
     pub particles_inside_tools: usize,
     /// The largest such count at any sample of the run.
     pub particles_inside_tools_max: usize,
+    /// Sphere–sphere pairs touching (overlap > 0) at the end.
+    pub contacts_end: usize,
+    /// Candidate pairs in the Verlet list at the end (within the skin; Yade's "virtual"
+    /// interactions are the like).
+    pub pair_list_end: usize,
+    /// Particle–wall contacts at the end.
+    pub wall_contacts_end: usize,
     /// Steps taken.
     pub steps: u64,
     /// Time step, s.
@@ -184,6 +191,19 @@ pub fn particles_inside_tools(sys: &System) -> usize {
                 .iter()
                 .zip(&poses)
                 .any(|(w, pose)| w.mesh.is_closed() && w.mesh.contains(pose.to_local(p.pos[i])))
+        })
+        .count()
+}
+
+/// The listed sphere pairs that overlap now.
+fn touching_pairs(sys: &System) -> usize {
+    let p = &sys.particles;
+    sys.pairs
+        .pairs
+        .iter()
+        .filter(|&&[a, b]| {
+            let (a, b) = (a as usize, b as usize);
+            (p.pos[b] - p.pos[a]).norm() < p.radius[a] + p.radius[b]
         })
         .count()
 }
@@ -319,6 +339,9 @@ pub fn drive<P: Protocol>(
         particles_lost: sys.lost.len(),
         particles_inside_tools: particles_inside_tools(sys),
         particles_inside_tools_max: inside_max.max(particles_inside_tools(sys)),
+        contacts_end: touching_pairs(sys),
+        pair_list_end: sys.pairs.pairs.len(),
+        wall_contacts_end: sys.wall_contacts.keys.len(),
         steps,
         dt_s: dt,
         simulated_s: sys.time_s,

@@ -25,8 +25,8 @@ pub use driver::{
     Schedule,
 };
 pub use scenario::{
-    build_system, tool_material, BondPairConfig, BondsConfig, Built, ClampConfig, ClampEnds,
-    ContactLawKind, ContactPairConfig, ContactsConfig, GeometryConfig, GeometryFormat,
+    build_system, tool_material, Axis, BondPairConfig, BondsConfig, Built, ClampConfig, ClampEnds,
+    ClampRegion, ContactLawKind, ContactPairConfig, ContactsConfig, GeometryConfig, GeometryFormat,
     MaterialsConfig, OutputConfig, Scenario, ScenarioFile, ShearConfig, SimulationConfig,
     WallConfig, WallShape, TOOL_MATERIAL_NAME,
 };

@@ -246,14 +246,79 @@ impl BondsConfig {
     }
 }
 
-/// `[clamps]`: particles near the stalk's ends held fixed.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// `[clamps]`: particles near the stalk's ends, or in given regions, held fixed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ClampConfig {
     /// Length of each clamped end along Z, m (0 = none). Default 0.
     pub length_m: f64,
     /// Which ends: `both`, `min`, `max`. Default `both`.
     pub ends: ClampEnds,
+    /// `[[clamps.regions]]`: every particle whose centre lies in one of these is clamped too.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub regions: Vec<ClampRegion>,
+}
+
+/// `[[clamps.regions]]`: a box (`min_mm`, `max_mm`) or a slab (`axis` between `from_mm` and
+/// `to_mm`), in mm in the frame of the particles.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ClampRegion {
+    /// Box: the lower corner, mm.
+    pub min_mm: Option<[f64; 3]>,
+    /// Box: the upper corner, mm.
+    pub max_mm: Option<[f64; 3]>,
+    /// Slab: the axis across it (`x`, `y`, `z`).
+    pub axis: Option<Axis>,
+    /// Slab: from this coordinate along `axis`, mm.
+    pub from_mm: Option<f64>,
+    /// Slab: to this coordinate along `axis`, mm.
+    pub to_mm: Option<f64>,
+}
+
+/// A coordinate axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Axis {
+    /// X.
+    X,
+    /// Y.
+    Y,
+    /// Z.
+    Z,
+}
+
+impl ClampRegion {
+    /// The region as a box (lower, upper corner) in m; `key` names it in errors.
+    pub fn bounds_m(&self, key: &str) -> Result<(Vec3, Vec3)> {
+        let inf = f64::INFINITY;
+        let (lo, hi) = match (self.min_mm, self.max_mm, self.axis, self.from_mm, self.to_mm) {
+            (Some(lo), Some(hi), None, None, None) => (Vec3::from_array(lo), Vec3::from_array(hi)),
+            (None, None, Some(axis), Some(a), Some(b)) => {
+                let (mut lo, mut hi) = (Vec3::new(-inf, -inf, -inf), Vec3::new(inf, inf, inf));
+                match axis {
+                    Axis::X => (lo.x, hi.x) = (a, b),
+                    Axis::Y => (lo.y, hi.y) = (a, b),
+                    Axis::Z => (lo.z, hi.z) = (a, b),
+                }
+                (lo, hi)
+            }
+            _ => {
+                return Err(Error::param(
+                    key,
+                    "give either a box (`min_mm` and `max_mm`) or a slab (`axis`, `from_mm` and `to_mm`)",
+                ))
+            }
+        };
+        let ok = |v: Vec3| !(v.x.is_nan() || v.y.is_nan() || v.z.is_nan());
+        if !ok(lo) || !ok(hi) || lo.x > hi.x || lo.y > hi.y || lo.z > hi.z {
+            return Err(Error::param(
+                key,
+                "the lower bound must not exceed the upper one",
+            ));
+        }
+        Ok((lo * 1e-3, hi * 1e-3))
+    }
 }
 
 /// Which ends are clamped.
@@ -274,6 +339,7 @@ impl Default for ClampConfig {
         ClampConfig {
             length_m: 0.0,
             ends: ClampEnds::Both,
+            regions: Vec::new(),
         }
     }
 }
@@ -556,6 +622,9 @@ impl Scenario {
             p.params.validate(&format!("contacts.pairs[{k}].params"))?;
         }
         non_negative("clamps.length_m", self.clamps.length_m)?;
+        for (k, r) in self.clamps.regions.iter().enumerate() {
+            r.bounds_m(&format!("clamps.regions[{k}]"))?;
+        }
         if let Some(s) = &self.shear {
             positive("shear.blade_speed_m_s", s.blade_speed_m_s)?;
             positive("shear.blade_thickness_m", s.blade_thickness_m)?;
@@ -569,12 +638,6 @@ impl Scenario {
             }
             non_negative("shear.stop_after_peak_m", s.stop_after_peak_m)?;
             non_negative("shear.peak_window_m", s.peak_window_m)?;
-            if self.geometry.is_some() {
-                return Err(Error::param(
-                    "shear",
-                    "the shear test needs the generated `[stalk]`, not `[geometry]`",
-                ));
-            }
         }
         if let Some(t) = &self.tool {
             t.validate()?;
@@ -815,6 +878,21 @@ pub fn build_system(sc: &Scenario, base: &Path) -> Result<Built> {
                 ClampEnds::Max => at_max,
             };
             if hold {
+                particles.fixed[i] = true;
+            }
+        }
+    }
+    for (k, r) in sc.clamps.regions.iter().enumerate() {
+        let (lo, hi) = r.bounds_m(&format!("clamps.regions[{k}]"))?;
+        for i in 0..particles.len() {
+            let x = particles.pos[i];
+            if x.x >= lo.x
+                && x.y >= lo.y
+                && x.z >= lo.z
+                && x.x <= hi.x
+                && x.y <= hi.y
+                && x.z <= hi.z
+            {
                 particles.fixed[i] = true;
             }
         }

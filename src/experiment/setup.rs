@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use super::cut::{add_cut_fixture, CutFixture};
+use super::cut::{add_cut_fixture, CutFixture, StalkGeometry};
 use super::scenario::{build_system, Scenario};
 use super::shear::{add_shear_fixture, ShearFixture};
 use crate::error::{Error, Result};
@@ -40,7 +40,20 @@ pub fn prepare(sc: &Scenario, base: &Path) -> Result<Prepared> {
     let built = build_system(sc, base)?;
     let mut system = built.system;
     let test = match (&sc.shear, &sc.tool) {
-        (Some(cfg), _) => Test::Shear(add_shear_fixture(&mut system, &sc.stalk, cfg)?),
+        (Some(cfg), _) => {
+            // The generated stalk's nominal cylinder, or that of the particles read from a file.
+            let of_particles = StalkGeometry::of(&system);
+            let stalk = match sc.geometry {
+                None => StalkGeometry {
+                    centre_m: [0.0, 0.0],
+                    radius_m: 0.5 * sc.stalk.diameter_m,
+                    z_m: (0.0, sc.stalk.length_m),
+                    ..of_particles
+                },
+                Some(_) => of_particles,
+            };
+            Test::Shear(add_shear_fixture(&mut system, &stalk, cfg)?)
+        }
         (None, Some(_)) => Test::Cut(add_cut_fixture(&mut system, sc, base)?),
         (None, None) => Test::Free {
             end_time_s: sc.simulation.end_time_s,

@@ -15,12 +15,13 @@ use std::path::Path;
 
 use serde::Serialize;
 
+use super::cut::StalkGeometry;
 use super::driver::{drive, Control, Protocol, RunOptions, RunStats, Schedule};
 use super::scenario::{tool_material, Scenario, ShearConfig};
 use super::setup::{prepare, Prepared, Test};
 use crate::error::{Error, Result};
 use crate::sim::{broken_bonds_table, names};
-use crate::sim::{Reaction, RigidMotion, StalkSpec, System, TriMesh, Vec3, Wall, WallId};
+use crate::sim::{Reaction, RigidMotion, System, TriMesh, Vec3, Wall, WallId};
 use crate::table::{fmt_f64, Table};
 
 /// The shear fixture in a system.
@@ -49,16 +50,18 @@ pub struct ShearFixture {
 /// Facets of the plates' holes.
 const HOLE_SEGMENTS: usize = 48;
 
-/// Adds the blade and the two supports around a stalk built by `stalk`.
+/// Adds the blade and the two supports around `stalk` (the generated stalk's cylinder, or
+/// that of particles read from a file: [`StalkGeometry::of`]).
 pub fn add_shear_fixture(
     sys: &mut System,
-    stalk: &StalkSpec,
+    stalk: &StalkGeometry,
     cfg: &ShearConfig,
 ) -> Result<ShearFixture> {
     let steel = tool_material(sys)?;
-    let r = 0.5 * stalk.diameter_m;
-    let len = stalk.length_m;
-    let zb = cfg.blade_z_m.unwrap_or(0.5 * len);
+    let r = stalk.radius_m;
+    let (z0, z1) = stalk.z_m;
+    let [cx, cy] = stalk.centre_m;
+    let zb = cfg.blade_z_m.unwrap_or(0.5 * (z0 + z1));
     let hole = r + cfg.hole_clearance_m;
     let outer = r + 3.0e-3;
     let ht = 0.5 * cfg.blade_thickness_m;
@@ -70,7 +73,7 @@ pub fn add_shear_fixture(
         "blade",
         ring(ht),
         RigidMotion {
-            position_m: [0.0, 0.0, zb],
+            position_m: [cx, cy, zb],
             velocity_m_s: [cfg.blade_speed_m_s, 0.0, 0.0],
             ..RigidMotion::default()
         },
@@ -82,19 +85,19 @@ pub fn add_shear_fixture(
         Wall::new(
             name,
             ring(0.5 * (z1 - z0)),
-            RigidMotion::fixed_at([0.0, 0.0, 0.5 * (z0 + z1)]),
+            RigidMotion::fixed_at([cx, cy, 0.5 * (z0 + z1)]),
             steel,
         )
     };
     let blade = sys.add_wall(blade);
-    let s0 = sys.add_wall(support("support_min", -overhang, zb - slot));
-    let s1 = sys.add_wall(support("support_max", zb + slot, len + overhang));
+    let s0 = sys.add_wall(support("support_min", z0 - overhang, zb - slot));
+    let s1 = sys.add_wall(support("support_max", zb + slot, z1 + overhang));
     Ok(ShearFixture {
         blade,
         supports: [s0, s1],
         direction: Vec3::new(1.0, 0.0, 0.0),
         speed_m_s: cfg.blade_speed_m_s,
-        max_travel_m: cfg.max_travel_m.unwrap_or(stalk.diameter_m),
+        max_travel_m: cfg.max_travel_m.unwrap_or(2.0 * r),
         stop_fraction: cfg.stop_fraction,
         stop_after_peak_m: cfg.stop_after_peak_m,
         start_gap_m: cfg.hole_clearance_m,

@@ -396,3 +396,32 @@ fn type_of(path: &Path, line: usize, t: i64) -> Result<u32> {
             )
         })
 }
+/// The particles of `sys` as the whitespace table [`read_table`] reads (`id type x y z radius
+/// fixed`, type = material + 1, full precision), and its intact bonds as the bond table
+/// (`id1 id2`, by file id): a geometry written by cutface for another code or a later run.
+pub fn geometry_tables(sys: &super::System) -> (String, String) {
+    use std::fmt::Write;
+    let p = &sys.particles;
+    let mut atoms = String::from("id type x y z radius fixed\n");
+    for i in 0..p.len() {
+        let x = p.pos[i];
+        let _ = writeln!(
+            atoms,
+            "{} {} {:e} {:e} {:e} {:e} {}",
+            p.tag[i],
+            p.material[i] as u32 + 1,
+            x.x,
+            x.y,
+            x.z,
+            p.radius[i],
+            u8::from(p.fixed[i])
+        );
+    }
+    let mut bonds = String::from("id1 id2\n");
+    for (l, s) in sys.bonds.links.iter().zip(&sys.bonds.state) {
+        if s.intact {
+            let _ = writeln!(bonds, "{} {}", p.tag[l.i as usize], p.tag[l.j as usize]);
+        }
+    }
+    (atoms, bonds)
+}

@@ -29,7 +29,7 @@ pub use bond::{
     BreakMode, BrokenBond,
 };
 pub use contact::{contact_force, ContactInput, ContactLaw, ContactOutput};
-pub use geometry::{read_lammps_data, read_table, FileGeometry, FileParticle};
+pub use geometry::{geometry_tables, read_lammps_data, read_table, FileGeometry, FileParticle};
 pub use ids::{BondId, ParticleId, WallId};
 pub use material::{
     beta_from_restitution, non_negative, positive, BondClass, BondClassEntry, BondParams,
