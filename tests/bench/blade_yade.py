@@ -279,6 +279,35 @@ def compare(cy, cc):
                 prepeak_mean_abs=sum(abs(d) for _, d in diffs) / max(len(diffs), 1))
 
 
+def plot(out):
+    # The force–displacement plot, DIR/blade_yade.png (matplotlib; the system Python's when
+    # this one has none).
+    try:
+        import matplotlib
+    except ImportError:
+        if os.path.exists("/usr/bin/python3") and sys.executable != "/usr/bin/python3":
+            subprocess.run(["/usr/bin/python3", os.path.abspath(__file__), "plot", out])
+        else:
+            print("no matplotlib: no plot")
+        return
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    runs = json.load(open(os.path.join(out, "blade_yade_curves.json")))
+    fig, axes = plt.subplots(1, len(runs), figsize=(6 * len(runs), 4.5), squeeze=False)
+    for ax, r in zip(axes[0], runs):
+        for name, s in (("Yade 2023", r["yade"]), ("cutface", r["cutface"])):
+            cv = curve(s)
+            ax.plot([x * 1e3 for x, _ in cv], [f for _, f in cv], label=name)
+        ax.set_title("box blade, two anvils: σc = τc = %.3g MPa" % (r["sigma_pa"] / 1e6))
+        ax.set_xlabel("blade travel after contact (mm)")
+        ax.set_ylabel("blade force (N)")
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "blade_yade.png"), dpi=110)
+    print("plot: %s" % os.path.join(out, "blade_yade.png"))
+
+
 def main():
     argv = sys.argv[1:]
     out = "blade-yade-out"
@@ -344,24 +373,9 @@ def main():
               "particle-steps/s; ratio %.2f×" % (threads, y["wall_s"], y["particle_steps_per_s"],
                                                  cw, cps, cps / y["particle_steps_per_s"]),
               flush=True)
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        fig, axes = plt.subplots(1, len(results), figsize=(6 * len(results), 4.5))
-        for ax, (sigma, y, c, cmp_) in zip(axes, results):
-            for name, s in (("Yade 2023", y["samples"]), ("cutface", c["samples"])):
-                cv = curve(s)
-                ax.plot([x * 1e3 for x, _ in cv], [f for _, f in cv], label=name)
-            ax.set_title("σc = τc = %.3g MPa" % (sigma / 1e6))
-            ax.set_xlabel("blade travel after contact (mm)")
-            ax.set_ylabel("blade force (N)")
-            ax.legend()
-        fig.tight_layout()
-        fig.savefig(os.path.join(out, "blade_yade.png"), dpi=110)
-        print("plot: %s" % os.path.join(out, "blade_yade.png"))
-    except ImportError:
-        print("no matplotlib: no plot")
+    json.dump([dict(sigma_pa=r[0], yade=r[1]["samples"], cutface=r[2]["samples"])
+               for r in results], open(os.path.join(out, "blade_yade_curves.json"), "w"))
+    plot(out)
     json.dump([r[3] for r in results], open(os.path.join(out, "blade_yade.json"), "w"), indent=1)
     return 0
 
@@ -369,5 +383,7 @@ def main():
 if len(sys.argv) > 1 and sys.argv[1] == "yade":
     yade_main(sys.argv[2:])
     sys.exit(0)
+elif len(sys.argv) > 2 and sys.argv[1] == "plot":
+    plot(sys.argv[2])
 elif __name__ == "__main__":
     sys.exit(main())
