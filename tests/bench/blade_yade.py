@@ -4,6 +4,7 @@
 # dt, force-only bonds, linear contacts, Cundall local damping 0.2.
 #
 #   python3 tests/bench/blade_yade.py [--out DIR] [--cutface target/release/cutface]
+#                                     [--reuse] [--timing-steps N]
 #
 # prints "skipped: yade not installed" (exit 0) without Yade. Steps:
 # 1. cutface writes the stalk (fixtures/scenarios/blade_yade_stalk.toml: 5.5 mm × 26 mm along
@@ -198,14 +199,18 @@ def with_box_fallback(kn):
     return kn
 
 
+REUSE = False   # --reuse: keep the runs already in DIR (an interrupted bench goes on)
+
+
 def run_cutface(exe, out, kn, sigma, steps, threads, tag):
     kn = with_box_fallback(kn)
     path = os.path.join(out, "blade_%s.toml" % tag)
     open(path, "w").write(cutface_scenario(kn, sigma, steps, threads))
     run_dir = os.path.join(out, "cutface_%s" % tag)
-    shutil.rmtree(run_dir, ignore_errors=True)
-    subprocess.run([exe, "simulate", "--config", path, "--out", run_dir, "--threads", str(threads)],
-                   check=True, stdout=subprocess.DEVNULL)
+    if not (REUSE and os.path.exists(os.path.join(run_dir, "summary.json"))):
+        shutil.rmtree(run_dir, ignore_errors=True)
+        subprocess.run([exe, "simulate", "--config", path, "--out", run_dir,
+                        "--threads", str(threads)], check=True, stdout=subprocess.DEVNULL)
     rows = [l.strip().split(",") for l in open(os.path.join(run_dir, "force.csv"))]
     head = rows[0]
     t, fy = head.index("time_s"), head.index("blade_fy_n")
@@ -228,6 +233,8 @@ def find(d, key):
 
 def run_yade(out, geo, sigma, steps, threads, tag):
     path = os.path.join(out, "yade_%s.json" % tag)
+    if REUSE and os.path.exists(path):
+        return json.load(open(path))
     subprocess.run(["yade", "-j%d" % threads, "-n", "-x", os.path.abspath(__file__), "yade",
                     geo, path, repr(sigma), str(steps)],
                    check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -309,6 +316,7 @@ def plot(out):
 
 
 def main():
+    global REUSE, TIMING_STEPS
     argv = sys.argv[1:]
     out = "blade-yade-out"
     exe = "target/release/cutface"
@@ -318,14 +326,19 @@ def main():
             out = argv.pop(0)
         elif a == "--cutface":
             exe = argv.pop(0)
+        elif a == "--reuse":
+            REUSE = True
+        elif a == "--timing-steps":
+            TIMING_STEPS = int(argv.pop(0))
     if shutil.which("yade") is None:
         print("skipped: yade not installed")
         return 0
     os.makedirs(out, exist_ok=True)
     geo = os.path.join(out, "geo")
-    shutil.rmtree(geo, ignore_errors=True)
-    subprocess.run([exe, "simulate", "--config", "fixtures/scenarios/blade_yade_stalk.toml",
-                    "--write-geometry", "--out", geo], check=True)
+    if not (REUSE and os.path.exists(os.path.join(geo, "bonds.txt"))):
+        shutil.rmtree(geo, ignore_errors=True)
+        subprocess.run([exe, "simulate", "--config", "fixtures/scenarios/blade_yade_stalk.toml",
+                        "--write-geometry", "--out", geo], check=True)
     steps = int(round((TRAVEL + GAP) / SPEED / DT))
     results = []
     for k, sigma in enumerate(STRENGTHS):
@@ -364,9 +377,9 @@ def main():
     # Speed: the first TIMING_STEPS steps of the weaker case, alternately, 1 and 2 threads.
     print("speed (%d steps, %d particles; alternating yade, cutface; 1, 2, 1, 2 threads):"
           % (TIMING_STEPS, 4471))
-    for threads in (1, 2, 1, 2):
-        y = run_yade(out, geo, STRENGTHS[0], TIMING_STEPS, threads, "t")
-        c = run_cutface(exe, out, kn_used, STRENGTHS[0], TIMING_STEPS, threads, "t")
+    for k, threads in enumerate((1, 2, 1, 2)):
+        y = run_yade(out, geo, STRENGTHS[0], TIMING_STEPS, threads, "t%d" % k)
+        c = run_cutface(exe, out, kn_used, STRENGTHS[0], TIMING_STEPS, threads, "t%d" % k)
         cw = find(c["summary"], "wall_s")
         cps = find(c["summary"], "particle_steps_per_s")
         print("  %d thread(s): Yade %.2f s, %.3g particle-steps/s; cutface %.2f s, %.3g "
