@@ -40,7 +40,7 @@ SPEED = 0.2           # m/s, blade down (−y)
 TRAVEL = 4.0e-3       # m of blade travel after first contact
 GAP = 0.1e-3          # m between the blade and the stalk at t = 0
 SAMPLE = 200          # steps between force samples
-STRENGTHS = [1.352e6, 3.0e6]   # Pa, σc = τc
+STRENGTHS = [1.352e6, 3.0e5]   # Pa, σc = τc (the calibrated default; a weak one that fails)
 R_STALK = 2.75e-3
 BLADE = dict(centre=(0.0, R_STALK + GAP + 1.0e-3, 13.0e-3), half=(4.5e-3, 1.0e-3, 0.5e-3))
 ANVILS = [dict(centre=(0.0, -R_STALK - 1.0e-3, z), half=(4.5e-3, 1.0e-3, 1.0e-3))
