@@ -13,3 +13,4 @@ mod slurm;
 mod stats;
 mod util;
 mod validate;
+mod walls;

@@ -86,6 +86,18 @@ pub struct RunStats {
     pub particles: usize,
     /// Particles frozen on leaving the domain.
     pub particles_lost: usize,
+    /// Particles whose centre is inside a closed wall or tool at the end
+    /// ([`particles_inside_tools`]); 0 when the walls are solid.
+    pub particles_inside_tools: usize,
+    /// The largest such count at any sample of the run.
+    pub particles_inside_tools_max: usize,
+    /// Sphere–sphere pairs touching (overlap > 0) at the end.
+    pub contacts_end: usize,
+    /// Candidate pairs in the Verlet list at the end (within the skin; Yade's "virtual"
+    /// interactions are the like).
+    pub pair_list_end: usize,
+    /// Particle–wall contacts at the end.
+    pub wall_contacts_end: usize,
     /// Steps taken.
     pub steps: u64,
     /// Time step, s.
@@ -161,6 +173,39 @@ impl EnergyGuard {
             None
         }
     }
+}
+
+/// The particles whose centre lies inside a closed wall or tool of `sys` (at its pose now): a
+/// sphere that tunnelled into a blade, an anvil or a support plate. Counted at every sample and
+/// at the end of a run ([`RunStats::particles_inside_tools`]).
+pub fn particles_inside_tools(sys: &System) -> usize {
+    let poses: Vec<_> = sys
+        .walls
+        .iter()
+        .map(|w| w.motion.pose(sys.time_s))
+        .collect();
+    let p = &sys.particles;
+    (0..p.len())
+        .filter(|&i| {
+            sys.walls
+                .iter()
+                .zip(&poses)
+                .any(|(w, pose)| w.mesh.is_closed() && w.mesh.contains(pose.to_local(p.pos[i])))
+        })
+        .count()
+}
+
+/// The listed sphere pairs that overlap now.
+fn touching_pairs(sys: &System) -> usize {
+    let p = &sys.particles;
+    sys.pairs
+        .pairs
+        .iter()
+        .filter(|&&[a, b]| {
+            let (a, b) = (a as usize, b as usize);
+            (p.pos[b] - p.pos[a]).norm() < p.radius[a] + p.radius[b]
+        })
+        .count()
 }
 
 /// Options of [`drive`].
@@ -280,6 +325,7 @@ pub fn drive<P: Protocol>(
     let guard = EnergyGuard::new(sys);
     let (mut wall_work, mut last_sample_t) = (0.0, sys.time_s);
     let mut peak_force = 0.0f64;
+    let mut inside_max = particles_inside_tools(sys);
     while sys.steps < schedule.end_step {
         let every = schedule.sample_every;
         let next_sample = (sys.steps / every + 1) * every;
@@ -307,6 +353,7 @@ pub fn drive<P: Protocol>(
             }
             let force_n = walls.iter().map(|r| r.force.norm()).fold(0.0, f64::max);
             peak_force = peak_force.max(force_n);
+            inside_max = inside_max.max(particles_inside_tools(sys));
             let control = protocol.sample(sys, walls, &mut schedule);
             if let Some(cb) = opts.progress.as_mut() {
                 cb(&Progress {
@@ -347,6 +394,11 @@ pub fn drive<P: Protocol>(
         bonds_broken_tensile: tensile,
         particles: sys.particles.len(),
         particles_lost: sys.lost.len(),
+        particles_inside_tools: particles_inside_tools(sys),
+        particles_inside_tools_max: inside_max.max(particles_inside_tools(sys)),
+        contacts_end: touching_pairs(sys),
+        pair_list_end: sys.pairs.pairs.len(),
+        wall_contacts_end: sys.wall_contacts.keys.len(),
         steps,
         dt_s: dt,
         simulated_s: sys.time_s,
