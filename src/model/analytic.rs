@@ -272,7 +272,7 @@ impl Model for Analytic {
         let (mut d0s, mut rs) = (Vec::new(), Vec::new());
         let mut close = 0usize;
         for i in 0..n {
-            let tool_name = tool_c.map(|c| rows.cond_values[i][c].as_str());
+            let tool_name = tool_c.map(|c| rows.cond_keys[rows.cond_index[i]][c].as_str());
             let listed = tool_name.and_then(|t| self.inputs.tools.get(t)).copied();
             let row_d0 = pick(&blade_col, i, None);
             let tool = match (listed, fallback) {

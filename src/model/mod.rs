@@ -123,10 +123,19 @@ pub struct RowsView<'a> {
     pub vars: &'a mut Vars,
     /// Condition column names.
     pub conditions: &'a [String],
-    /// Condition values per row (text, numbers normalised), `cond_values[row][c]`.
-    pub cond_values: &'a [Vec<String>],
+    /// Condition values (text, numbers normalised) per condition id, `cond_keys[id][c]`.
+    pub cond_keys: &'a [Vec<String>],
+    /// Condition id of each row.
+    pub cond_index: &'a [usize],
     /// 1-based line of each row in its file (for messages).
     pub lines: &'a [usize],
+}
+
+impl RowsView<'_> {
+    /// The condition values of `row` (one per condition column).
+    pub fn cond_values(&self, row: usize) -> &[String] {
+        &self.cond_keys[self.cond_index[row]]
+    }
 }
 
 /// A model: predicts named observables for every prepared row.

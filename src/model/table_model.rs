@@ -156,7 +156,7 @@ impl Model for TableModel {
         let mut why = Vec::with_capacity(rows.vars.n_rows);
         self.rows.clear();
         let mut seen = std::collections::HashSet::new();
-        for cv in rows.cond_values {
+        for cv in rows.cond_index.iter().map(|&i| &rows.cond_keys[i]) {
             let key: Vec<String> = pos_in_data.iter().map(|&p| cv[p].clone()).collect();
             match self.by_key.get(&key) {
                 Some(v) => {

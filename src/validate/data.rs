@@ -2,7 +2,7 @@
 //! condition, covariate and observable columns.
 
 use crate::error::{Error, Result};
-use crate::model::{is_observable_name, norm_key, parse_value, Vars};
+use crate::model::{is_observable_name, norm_key, parse_value, RowsView, Vars};
 use crate::table::Table;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -57,8 +57,9 @@ pub struct Dataset {
     pub lines: Vec<usize>,
     /// Condition column names.
     pub conditions: Vec<String>,
-    /// Condition values (join keys) per row.
-    pub cond_values: Vec<Vec<String>>,
+    /// Condition values (join keys) per condition id, `cond_keys[id][c]`: stored once per
+    /// distinct condition, not per row (a large table has few conditions and many rows).
+    pub cond_keys: Vec<Vec<String>>,
     /// Condition id per row.
     pub cond_index: Vec<usize>,
     /// Label per condition id (`tool=a blade_angle_deg=30 ...`).
@@ -336,27 +337,30 @@ impl Dataset {
                 None
             });
         }
-        let cond_values: Vec<Vec<String>> = sub
-            .rows()
-            .map(|r| cc.iter().map(|&c| norm_key(&r[c])).collect())
-            .collect();
         let mut ids: HashMap<Vec<String>, usize> = HashMap::new();
+        let mut cond_keys: Vec<Vec<String>> = Vec::new();
         let mut cond_labels = Vec::new();
-        let cond_index = cond_values
-            .iter()
-            .map(|v| {
-                let k = ids.len();
-                *ids.entry(v.clone()).or_insert_with(|| {
-                    cond_labels.push(
-                        conditions
-                            .iter()
-                            .zip(v)
-                            .map(|(c, x)| format!("{c}={x}"))
-                            .collect::<Vec<_>>()
-                            .join(" "),
-                    );
-                    k
-                })
+        let mut key = Vec::with_capacity(cc.len());
+        let cond_index = sub
+            .rows()
+            .map(|r| {
+                key.clear();
+                key.extend(cc.iter().map(|&c| norm_key(&r[c])));
+                if let Some(&k) = ids.get(&key) {
+                    return k;
+                }
+                let k = cond_keys.len();
+                cond_labels.push(
+                    conditions
+                        .iter()
+                        .zip(&key)
+                        .map(|(c, x)| format!("{c}={x}"))
+                        .collect::<Vec<_>>()
+                        .join(" "),
+                );
+                cond_keys.push(key.clone());
+                ids.insert(key.clone(), k);
+                k
             })
             .collect();
         Ok(Dataset {
@@ -366,7 +370,7 @@ impl Dataset {
             excluded,
             lines,
             conditions,
-            cond_values,
+            cond_keys,
             cond_index,
             cond_labels,
             covariates,
@@ -385,6 +389,18 @@ impl Dataset {
     /// Number of distinct conditions.
     pub fn n_conditions(&self) -> usize {
         self.cond_labels.len()
+    }
+
+    /// The rows as a model sees them when it is prepared, with `vars` (a copy of
+    /// [`Dataset::vars`] the model may add to).
+    pub fn rows_view<'a>(&'a self, vars: &'a mut Vars) -> RowsView<'a> {
+        RowsView {
+            vars,
+            conditions: &self.conditions,
+            cond_keys: &self.cond_keys,
+            cond_index: &self.cond_index,
+            lines: &self.lines,
+        }
     }
 
     /// Index of observable `name`.

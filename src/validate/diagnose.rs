@@ -126,6 +126,8 @@ pub fn relate(variable: &str, observable: &str, x: &[f64], r: &[f64]) -> Option<
     let mut curve: Vec<(f64, f64)> = x.iter().copied().zip(fitted.iter().copied()).collect();
     curve.sort_by(|a, b| a.0.total_cmp(&b.0));
     curve.dedup_by(|a, b| a.0 == b.0);
+    // A few distinct x in many rows: without this the curve keeps room for every row.
+    curve.shrink_to_fit();
     Some(Relation {
         variable: variable.into(),
         observable: observable.into(),

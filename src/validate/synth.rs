@@ -6,7 +6,7 @@
 use super::data::{Dataset, Roles};
 use crate::error::{Error, Result};
 use crate::model::{
-    builtin, AnalyticInputs, BaseCache, Effect, Evaluator, ModelKind, ModelSpec, RowsView,
+    builtin, AnalyticInputs, BaseCache, Effect, Evaluator, ModelKind, ModelSpec,
     ToolInputs,
 };
 use crate::table::Table;
@@ -180,12 +180,7 @@ pub fn generate(design: &Design, hidden: &[(Effect, Vec<f64>)], seed: u64) -> Re
     let spec = design.model();
     let mut model = spec.build();
     let mut vars = data.vars.clone();
-    let why = model.prepare(RowsView {
-        vars: &mut vars,
-        conditions: &data.conditions,
-        cond_values: &data.cond_values,
-        lines: &data.lines,
-    })?;
+    let why = model.prepare(data.rows_view(&mut vars))?;
     if let Some(w) = why.iter().flatten().next() {
         return Err(Error::param("design", w.clone()));
     }

@@ -9,7 +9,7 @@ use super::report::*;
 use super::stats::{chi2_sf, holm};
 use crate::error::{Error, Result};
 use crate::model::{
-    library, BaseCache, Effect, Evaluator, Linearized, Model, ModelSpec, Param, RowsView, Vars,
+    library, BaseCache, Effect, Evaluator, Linearized, Model, ModelSpec, Param, Vars,
 };
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -72,23 +72,43 @@ pub struct Run {
     pub residual_points: Vec<ResidualPanel>,
 }
 
+/// One measured value: 32 bytes (a large table has millions), hence the narrow integers;
+/// [`validate`] checks the row, fold and output counts fit them.
 #[derive(Debug, Clone, Copy)]
 struct Point {
-    row: usize,
-    out: usize,
-    obs: usize,
     y: f64,
     sigma: f64,
-    fold: usize,
+    row: u32,
+    out: u16,
+    obs: u16,
+    fold: u16,
     /// Whether it enters χ² and the fits (a derived observable whose components are all
     /// compared is reported, not fitted: it carries no independent information).
     fit: bool,
+}
+
+impl Point {
+    fn row(&self) -> usize {
+        self.row as usize
+    }
+    /// The model output.
+    fn out(&self) -> usize {
+        self.out as usize
+    }
+    /// The observable (index into the compared ones).
+    fn obs(&self) -> usize {
+        self.obs as usize
+    }
+    fn fold(&self) -> usize {
+        self.fold as usize
+    }
 }
 
 struct Ctx<'a> {
     model: &'a dyn Model,
     vars: &'a Vars,
     cache: &'a BaseCache,
+    /// Every point; the fits use those with `fit`.
     points: &'a [Point],
     lm: LmOptions,
 }
@@ -124,8 +144,8 @@ impl Ctx<'_> {
             Ok(self
                 .points
                 .iter()
-                .filter(|p| train.is_none_or(|k| p.fold != k))
-                .map(|p| (p.y - pred[p.row * no + p.out]) / p.sigma)
+                .filter(|p| p.fit && train.is_none_or(|k| p.fold() != k))
+                .map(|p| (p.y - pred[p.row() * no + p.out()]) / p.sigma)
                 .collect())
         };
         let out = levenberg_marquardt(&names, &x0, &lo, &hi, resid, self.lm)?;
@@ -152,8 +172,8 @@ impl Ctx<'_> {
                 let pred = self.predict(effects, &f.theta)?;
                 let mut s = 0.0;
                 let mut n = 0;
-                for p in self.points.iter().filter(|p| p.fold == k) {
-                    let r = (p.y - pred[p.row * no + p.out]) / p.sigma;
+                for p in self.points.iter().filter(|p| p.fit && p.fold() == k) {
+                    let r = (p.y - pred[p.row() * no + p.out()]) / p.sigma;
                     s += r * r;
                     n += 1;
                 }
@@ -267,7 +287,7 @@ fn error_stats(points: &[&Point], r: &[f64], pred: &[f64], no: usize, k: usize) 
     let dof = n.saturating_sub(k);
     let rel: Vec<f64> = points
         .iter()
-        .map(|p| (p.y - pred[p.row * no + p.out]) / p.y)
+        .map(|p| (p.y - pred[p.row() * no + p.out()]) / p.y)
         .filter(|v| v.is_finite())
         .collect();
     let rel_rmse = (rel.iter().map(|v| v * v).sum::<f64>() / rel.len().max(1) as f64).sqrt();
@@ -290,6 +310,12 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
             format!("needs at least 2 folds, got {}", opts.folds),
         ));
     }
+    if opts.folds > usize::from(u16::MAX) {
+        return Err(Error::param(
+            "folds",
+            format!("at most {} folds, got {}", u16::MAX, opts.folds),
+        ));
+    }
     if !(opts.alpha > 0.0 && opts.alpha < 1.0) {
         return Err(Error::param(
             "alpha",
@@ -298,13 +324,17 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
     }
     let mut model = spec.build();
     let mut vars = data.vars.clone();
-    let why = model.prepare(RowsView {
-        vars: &mut vars,
-        conditions: &data.conditions,
-        cond_values: &data.cond_values,
-        lines: &data.lines,
-    })?;
+    let why = model.prepare(data.rows_view(&mut vars))?;
     let model: &dyn Model = model.as_ref();
+    if data.n_rows() > u32::MAX as usize || model.observables().len() > usize::from(u16::MAX) {
+        return Err(Error::Stats(format!(
+            "{} rows and {} model outputs: at most {} rows and {} outputs",
+            data.n_rows(),
+            model.observables().len(),
+            u32::MAX,
+            u16::MAX
+        )));
+    }
     let mut warnings = Vec::new();
 
     // Effects in the model.
@@ -400,14 +430,15 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
     // Folds by row, seeded.
     let mut order: Vec<usize> = (0..n).filter(|&r| usable[r]).collect();
     order.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed));
-    let mut fold = vec![0; n];
+    let mut fold = vec![0u16; n];
     for (i, &r) in order.iter().enumerate() {
-        fold[r] = i % opts.folds;
+        fold[r] = (i % opts.folds) as u16;
     }
     let primaries_all_in = (0..model.observables().len())
         .filter(|&i| !model.is_derived(i))
         .all(|i| obs.contains(&model.observables()[i]));
-    let mut points = Vec::new();
+    let n_usable = usable.iter().filter(|&&u| u).count();
+    let mut points = Vec::with_capacity(n_usable * obs.len());
     for (k, o) in obs.iter().enumerate() {
         let od = data.observable(o).expect("checked");
         let out = model
@@ -424,9 +455,9 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
             let (y, s) = (data.y[od][r], noise[k].sigma[r]);
             if y.is_finite() && s.is_finite() && s > 0.0 {
                 points.push(Point {
-                    row: r,
-                    out,
-                    obs: k,
+                    row: r as u32,
+                    out: out as u16,
+                    obs: k as u16,
                     y,
                     sigma: s,
                     fold: fold[r],
@@ -447,11 +478,13 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
             "no usable measurement: every row was excluded".into(),
         ));
     }
-    let fit_points: Vec<Point> = points.iter().copied().filter(|p| p.fit).collect();
+    // The fits read the fitted points from `points` (a filtered copy would cost 32 bytes a
+    // point more).
+    let n_fit = points.iter().filter(|p| p.fit).count();
     let not_fitted: Vec<&str> = obs
         .iter()
         .enumerate()
-        .filter(|(k, _)| !points.iter().any(|p| p.obs == *k && p.fit))
+        .filter(|(k, _)| !points.iter().any(|p| p.obs() == *k && p.fit))
         .map(|(_, o)| o.as_str())
         .collect();
     let cache = BaseCache::new();
@@ -459,7 +492,7 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
         model,
         vars: &vars,
         cache: &cache,
-        points: &fit_points,
+        points: &points,
         lm: opts.lm,
     };
     let effects: Vec<&Effect> = in_model.iter().collect();
@@ -480,7 +513,7 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
     let k_free = base.params.iter().filter(|p| p.free).count();
     let resid: Vec<f64> = points
         .iter()
-        .map(|p| (p.y - pred[p.row * no + p.out]) / p.sigma)
+        .map(|p| (p.y - pred[p.row() * no + p.out()]) / p.sigma)
         .collect();
     let fitted_idx: Vec<usize> = (0..points.len()).filter(|&i| points[i].fit).collect();
     let overall = error_stats(
@@ -490,19 +523,20 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
         no,
         k_free,
     );
+    drop(fitted_idx);
 
     let per_observable: Vec<ObsError> = obs
         .iter()
         .enumerate()
         .map(|(k, o)| {
-            let idx: Vec<usize> = (0..points.len()).filter(|&i| points[i].obs == k).collect();
+            let idx: Vec<usize> = (0..points.len()).filter(|&i| points[i].obs() == k).collect();
             let ps: Vec<&Point> = idx.iter().map(|&i| &points[i]).collect();
             let rs: Vec<f64> = idx.iter().map(|&i| resid[i]).collect();
             let st = error_stats(&ps, &rs, &pred, no, 0);
             let (mut sw, mut swe) = (0.0, 0.0);
             let mut bias = 0.0;
             for p in &ps {
-                let e = p.y - pred[p.row * no + p.out];
+                let e = p.y - pred[p.row() * no + p.out()];
                 let w = 1.0 / (p.sigma * p.sigma);
                 sw += w;
                 swe += w * e * e;
@@ -527,7 +561,7 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
     let mut single = 0;
     for c in 0..nc {
         let idx: Vec<usize> = (0..points.len())
-            .filter(|&i| data.cond_index[points[i].row] == c)
+            .filter(|&i| data.cond_index[points[i].row()] == c)
             .collect();
         if idx.is_empty() {
             continue;
@@ -547,7 +581,7 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
             let sel: Vec<usize> = idx
                 .iter()
                 .copied()
-                .filter(|&i| points[i].obs == k)
+                .filter(|&i| points[i].obs() == k)
                 .collect();
             if sel.is_empty() {
                 continue;
@@ -556,7 +590,7 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
             let mean = sel.iter().map(|&i| points[i].y).sum::<f64>() / m;
             let predicted = sel
                 .iter()
-                .map(|&i| pred[points[i].row * no + points[i].out])
+                .map(|&i| pred[points[i].row() * no + points[i].out()])
                 .sum::<f64>()
                 / m;
             let sd = if sel.len() > 1 {
@@ -604,10 +638,10 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
         .iter()
         .enumerate()
         .map(|(k, o)| {
-            let idx: Vec<usize> = (0..points.len()).filter(|&i| points[i].obs == k).collect();
+            let idx: Vec<usize> = (0..points.len()).filter(|&i| points[i].obs() == k).collect();
             (
                 o.clone(),
-                idx.iter().map(|&i| points[i].row).collect(),
+                idx.iter().map(|&i| points[i].row()).collect(),
                 idx.iter().map(|&i| resid[i]).collect(),
             )
         })
@@ -625,20 +659,7 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
                 .collect()
         },
     );
-    let residual_points = covariates
-        .iter()
-        .take(3)
-        .map(|v| {
-            let vi = vars.index(&v.variable).expect("ranked variable");
-            let pts = points
-                .iter()
-                .zip(&resid)
-                .map(|(p, &r)| (p.obs, vars.get(vi, p.row), r))
-                .filter(|(_, x, _)| x.is_finite())
-                .collect();
-            (v.variable.clone(), pts, v.per_observable.clone())
-        })
-        .collect();
+    drop(series);
 
     // Candidates.
     let candidates = if opts.search {
@@ -721,14 +742,14 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
                 model: l,
                 vars: &vars,
                 cache: &lin_cache,
-                points: &fit_points,
+                points: &points,
                 lm: opts.lm,
             },
             None => Ctx {
                 model,
                 vars: &vars,
                 cache: &cache,
-                points: &fit_points,
+                points: &points,
                 lm: opts.lm,
             },
         };
@@ -743,14 +764,14 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
                 let f = ctx_c.fit(&stack, &start, None)?;
                 let kc = cand.params.iter().filter(|p| p.free).count();
                 let cv = ctx_c.cv(&stack, &f.theta, opts.folds)?;
-                let dof = fit_points.len().saturating_sub(k_free + kc);
+                let dof = n_fit.saturating_sub(k_free + kc);
                 // The likelihood-ratio statistic, scaled by the lack of fit that remains with
                 // the candidate (quasi-likelihood): with a model far from the data every
                 // change lowers χ² a little, and that alone must not make an effect supported.
                 // At the noise level the scale is 1 and this is the plain LRT.
                 let phi = (f.out.chi2 / dof.max(1) as f64).max(1.0);
                 let lrt = (base.out.chi2 - f.out.chi2).max(0.0) / phi;
-                let nn = fit_points.len() as f64;
+                let nn = n_fit as f64;
                 Ok(Candidate {
                     name: cand.name.clone(),
                     description: cand.description.clone(),
@@ -798,13 +819,13 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
                 stack.push(cand);
                 let start: Vec<f64> = c.params.iter().map(|p| p.value).collect();
                 let f = ctx.fit(&stack, &start, None)?;
-                let dof = fit_points.len().saturating_sub(k_free + c.k);
+                let dof = n_fit.saturating_sub(k_free + c.k);
                 let phi = (f.out.chi2 / dof.max(1) as f64).max(1.0);
                 c.chi2 = f.out.chi2;
                 c.chi2_dof = f.out.chi2 / dof.max(1) as f64;
                 c.delta_aic = f.out.chi2 - base.out.chi2 + 2.0 * c.k as f64;
                 c.delta_bic =
-                    f.out.chi2 - base.out.chi2 + c.k as f64 * (fit_points.len() as f64).ln();
+                    f.out.chi2 - base.out.chi2 + c.k as f64 * (n_fit as f64).ln();
                 c.lrt = (base.out.chi2 - f.out.chi2).max(0.0) / phi;
                 c.lrt_p = chi2_sf(c.lrt, c.k as f64);
                 c.converged = f.out.converged;
@@ -839,6 +860,25 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
     } else {
         None
     };
+
+    // The plots' points, made after the search (and without the model cache) so they do not
+    // add to its memory.
+    let model_evaluations = (cache.evaluations(), cache.hits());
+    drop(cache);
+    let residual_points = covariates
+        .iter()
+        .take(3)
+        .map(|v| {
+            let vi = vars.index(&v.variable).expect("ranked variable");
+            let pts = points
+                .iter()
+                .zip(&resid)
+                .map(|(p, &r)| (p.obs(), vars.get(vi, p.row()), r))
+                .filter(|(_, x, _)| x.is_finite())
+                .collect();
+            (v.variable.clone(), pts, v.per_observable.clone())
+        })
+        .collect();
 
     let unmeasured = model.unmatched();
     let report = Report {
@@ -881,7 +921,7 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
         worst,
         covariates,
         candidates,
-        model_evaluations: (cache.evaluations(), cache.hits()),
+        model_evaluations,
         model_notes: model.notes(),
         warnings,
         plots: Vec::new(),
