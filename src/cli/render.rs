@@ -433,45 +433,63 @@ fn render_file(
     }
     src.um_per_px = params.view.um_per_px;
     let bonds = cfg.bonds.as_deref().map(|t| batch::bonds_path(t, path));
-    let snaps = match batch::read(path, bonds.as_deref(), &params.read) {
+    let snaps = match batch::open(path, bonds.as_deref(), &params.read) {
         Ok(s) => s,
         Err(e) => return Ok(vec![failed_row(&src, e.to_string())]),
     };
     src.several_snapshots = snaps.len() > 1;
     let mut out = Vec::new();
-    // One snapshot at a time: its rendered images (the bulk of the memory) are written and
-    // dropped before the next snapshot is rendered (`--timestep all`).
-    let faces = snaps
-        .iter()
-        .flat_map(|s| batch::run_snapshots(path, std::slice::from_ref(s), &params));
-    for f in faces {
-        let row = face_row(&src, &f);
-        // The file name: the file's unique tag, then what the face adds to the base name.
-        let file = format!("{tag}{}.png", &row.sample[base.len()..]);
-        if let (Some(d), Some(img)) = (&cfg.images, &f.image) {
-            save_png(&d.join(&file), img)?;
+    // One snapshot at a time: it is read, rendered, its images written and dropped before the
+    // next is read (`--timestep all` on a long dump holds one snapshot, not the file). A
+    // snapshot that cannot be read is a failed row; the snapshots before it keep their rows.
+    for s in snaps {
+        let s = match s {
+            Ok(s) => s,
+            Err(e) => {
+                out.push(failed_row(&src, e.to_string()));
+                break;
+            }
+        };
+        for f in batch::run_snapshots(path, std::slice::from_ref(&s), &params) {
+            out.push(render_face(&src, base, tag, cfg, &f)?);
         }
-        if let (Some(d), Some(img)) = (&cfg.overlays, &f.image) {
-            let ov = match &f.score {
-                Ok(sc) => cutface::section::overlay::draw(
-                    &image::DynamicImage::ImageRgb8(img.clone()),
-                    sc,
-                ),
-                Err(e) => {
-                    let mut i = img.clone();
-                    let msg = e.to_string();
-                    cutface::section::overlay::caption(
-                        &mut i,
-                        &format!("FAILED: {}", msg.rsplit(": ").next().unwrap_or("")),
-                    );
-                    i
-                }
-            };
-            save_png(&d.join(&file), &ov)?;
-        }
-        out.push(row);
     }
     Ok(out)
+}
+
+/// A rendered face's row, its image and overlay written.
+fn render_face(
+    src: &RowSource,
+    base: &str,
+    tag: &str,
+    cfg: &Config,
+    f: &cutface::render::FaceResult,
+) -> anyhow::Result<ScoreRow> {
+    let row = face_row(src, f);
+    // The file name: the file's unique tag, then what the face adds to the base name.
+    let file = format!("{tag}{}.png", &row.sample[base.len()..]);
+    if let (Some(d), Some(img)) = (&cfg.images, &f.image) {
+        save_png(&d.join(&file), img)?;
+    }
+    if let (Some(d), Some(img)) = (&cfg.overlays, &f.image) {
+        let ov = match &f.score {
+            Ok(sc) => cutface::section::overlay::draw(
+                &image::DynamicImage::ImageRgb8(img.clone()),
+                sc,
+            ),
+            Err(e) => {
+                let mut i = img.clone();
+                let msg = e.to_string();
+                cutface::section::overlay::caption(
+                    &mut i,
+                    &format!("FAILED: {}", msg.rsplit(": ").next().unwrap_or("")),
+                );
+                i
+            }
+        };
+        save_png(&d.join(&file), &ov)?;
+    }
+    Ok(row)
 }
 
 fn save_png(path: &Path, img: &image::RgbImage) -> anyhow::Result<()> {

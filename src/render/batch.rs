@@ -133,18 +133,52 @@ pub fn read(
     bonds: Option<&Path>,
     opts: &ReadOptions,
 ) -> Result<Vec<ParticleSnapshot>> {
-    let mut snaps = io::read_particles(path, opts)?;
-    if let Some(b) = bonds {
-        for s in &mut snaps {
-            let mut bs = io::read_bonds(b, opts, s)?;
-            if let Some(own) = s.bonds.take() {
-                bs.extend(own);
-            }
-            s.bonds = Some(bs);
-        }
-    }
-    Ok(snaps)
+    open(path, bonds, opts)?.collect()
 }
+
+/// Opens `path` (and its bonds file) to read its snapshots one at a time, bonds attached (see
+/// [`io::Snapshots`]: one snapshot in memory at a time for a LAMMPS dump).
+pub fn open<'a>(
+    path: &Path,
+    bonds: Option<&'a Path>,
+    opts: &'a ReadOptions,
+) -> Result<impl ExactSizeIterator<Item = Result<ParticleSnapshot>> + 'a> {
+    let snaps = io::open_particles(path, opts)?;
+    Ok(WithBonds {
+        snaps,
+        bonds,
+        opts,
+    })
+}
+
+struct WithBonds<'a> {
+    snaps: io::Snapshots,
+    bonds: Option<&'a Path>,
+    opts: &'a ReadOptions,
+}
+
+impl Iterator for WithBonds<'_> {
+    type Item = Result<ParticleSnapshot>;
+    fn next(&mut self) -> Option<Self::Item> {
+        let s = self.snaps.next()?;
+        Some(s.and_then(|mut s| {
+            if let Some(b) = self.bonds {
+                let mut bs = io::read_bonds(b, self.opts, &s)?;
+                if let Some(own) = s.bonds.take() {
+                    bs.extend(own);
+                }
+                s.bonds = Some(bs);
+            }
+            Ok(s)
+        }))
+    }
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        let n = self.snaps.remaining();
+        (n, Some(n))
+    }
+}
+
+impl ExactSizeIterator for WithBonds<'_> {}
 
 /// Renders and scores every snapshot × piece × azimuth of already-read snapshots.
 pub fn run_snapshots(

@@ -7,6 +7,7 @@
 //!
 //! The structure parser ([`blocks`]) is shared with `dump local` ([`super::lammps_local`]).
 
+use super::lines::{FileLines, LineSource, Slice};
 use super::text::{f64_at, i64_at, id_at};
 use super::units::{lammps_style, UnitSource};
 use super::{FileId, ParticleSnapshot, RawSnapshot, TimestepSel};
@@ -53,14 +54,17 @@ pub(crate) struct Block {
     /// 0-based index of the first row line, and the row count.
     pub first_row: usize,
     pub count: usize,
+    /// Byte offset of the first row line (for reading the rows in a second pass).
+    pub offset: u64,
 }
 
 /// Splits a dump file into snapshots. `data_item` is `ATOMS` or `ENTRIES`, `count_item`
 /// `NUMBER OF ATOMS` or `NUMBER OF ENTRIES`. Checks the structure (counts, truncation) of every
-/// snapshot, not the numbers.
+/// snapshot, not the numbers. Walks the lines forward once, releasing them as it goes, so a
+/// [`FileLines`](super::lines::FileLines) source holds a few lines at a time.
 pub(crate) fn blocks(
     path: &Path,
-    lines: &[&str],
+    lines: &mut dyn LineSource,
     data_item: &str,
     count_item: &str,
 ) -> Result<Vec<Block>> {
@@ -68,23 +72,26 @@ pub(crate) fn blocks(
     let mut cur = Block::default();
     let mut count: Option<(usize, usize)> = None; // (count, line)
     let mut i = 0;
-    let n = lines.len();
-    let value_line = |i: usize, what: &str| -> Result<&str> {
-        match lines.get(i) {
-            Some(l) if !l.trim_start().starts_with("ITEM:") && !l.trim().is_empty() => Ok(l.trim()),
-            _ => Err(Error::parse(
+    let value_line = |lines: &mut dyn LineSource, i: usize, what: &str| -> Result<String> {
+        match lines.line(i)? {
+            Some(l) if !l.trim_start().starts_with("ITEM:") && !l.trim().is_empty() => {
+                Ok(l.trim().to_string())
+            }
+            Some(_) => Err(Error::parse(
                 path,
-                Some(if i >= n { n } else { i + 1 }),
-                if i >= n {
-                    format!("truncated: the file ends where the value of `ITEM: {what}` should be")
-                } else {
-                    format!("missing the value of `ITEM: {what}`")
-                },
+                Some(i + 1),
+                format!("missing the value of `ITEM: {what}`"),
+            )),
+            None => Err(Error::parse(
+                path,
+                Some(lines.count()),
+                format!("truncated: the file ends where the value of `ITEM: {what}` should be"),
             )),
         }
     };
-    while i < n {
-        let line = lines[i].trim();
+    while let Some(line) = lines.line(i)? {
+        let line = line.trim().to_string();
+        lines.release(i);
         if line.is_empty() {
             i += 1;
             continue;
@@ -93,46 +100,46 @@ pub(crate) fn blocks(
             return Err(Error::parse(
                 path,
                 Some(i + 1),
-                format!("expected an `ITEM:` line, found `{}`", clip(line)),
+                format!("expected an `ITEM:` line, found `{}`", clip(&line)),
             ));
         };
         let item = item.trim();
         if item == "TIMESTEP" {
-            let v = value_line(i + 1, item)?;
+            let v = value_line(lines, i + 1, item)?;
             cur.timestep = Some(v.parse().map_err(|_| {
                 Error::parse(
                     path,
                     Some(i + 2),
-                    format!("TIMESTEP `{}` is not a non-negative integer", clip(v)),
+                    format!("TIMESTEP `{}` is not a non-negative integer", clip(&v)),
                 )
             })?);
             i += 2;
         } else if item == "TIME" {
-            let v = value_line(i + 1, item)?;
-            cur.time = Some(f64_at(path, i + 2, "TIME", v)?);
+            let v = value_line(lines, i + 1, item)?;
+            cur.time = Some(f64_at(path, i + 2, "TIME", &v)?);
             i += 2;
         } else if item == "UNITS" {
-            let v = value_line(i + 1, item)?;
-            if !super::units::LAMMPS_STYLES.contains(&v) {
+            let v = value_line(lines, i + 1, item)?;
+            if !super::units::LAMMPS_STYLES.contains(&v.as_str()) {
                 return Err(Error::parse(
                     path,
                     Some(i + 2),
                     format!(
                         "UNITS `{}` is not a LAMMPS unit style ({})",
-                        clip(v),
+                        clip(&v),
                         super::units::LAMMPS_STYLES.join(", ")
                     ),
                 ));
             }
-            cur.units = Some(v.to_string());
+            cur.units = Some(v);
             i += 2;
         } else if item == count_item {
-            let v = value_line(i + 1, item)?;
+            let v = value_line(lines, i + 1, item)?;
             let c = v.parse::<usize>().map_err(|_| {
                 Error::parse(
                     path,
                     Some(i + 2),
-                    format!("{count_item} `{}` is not a non-negative integer", clip(v)),
+                    format!("{count_item} `{}` is not a non-negative integer", clip(&v)),
                 )
             })?;
             count = Some((c, i + 2));
@@ -143,7 +150,7 @@ pub(crate) fn blocks(
             let mut hi = [0.0; 3];
             let mut tilt = [0.0; 3];
             for d in 0..3 {
-                let v = value_line(i + 1 + d, "BOX BOUNDS")?;
+                let v = value_line(lines, i + 1 + d, "BOX BOUNDS")?;
                 let t: Vec<&str> = v.split_whitespace().collect();
                 let want = if triclinic { 3 } else { 2 };
                 if t.len() < want {
@@ -195,32 +202,36 @@ pub(crate) fn blocks(
             };
             for k in 0..c {
                 let j = i + 1 + k;
-                match lines.get(j) {
+                let bad = match lines.line(j)? {
                     None => {
                         return Err(Error::parse(
                             path,
-                            Some(n),
+                            Some(lines.count()),
                             format!(
                                 "truncated snapshot{}: {count_item} is {c} but the file ends after {k} {what} rows",
                                 ts(cur.timestep)
                             ),
                         ))
                     }
-                    Some(l) if l.trim_start().starts_with("ITEM:") || l.trim().is_empty() => {
-                        return Err(Error::parse(
-                            path,
-                            Some(j + 1),
-                            format!(
-                                "wrong {what} count in snapshot{}: {count_item} is {c} but only {k} rows follow the header",
-                                ts(cur.timestep)
-                            ),
-                        ))
-                    }
-                    _ => {}
+                    Some(l) => l.trim_start().starts_with("ITEM:") || l.trim().is_empty(),
+                };
+                if bad {
+                    return Err(Error::parse(
+                        path,
+                        Some(j + 1),
+                        format!(
+                            "wrong {what} count in snapshot{}: {count_item} is {c} but only {k} rows follow the header",
+                            ts(cur.timestep)
+                        ),
+                    ));
                 }
+                if k == 0 {
+                    cur.offset = lines.offset(j);
+                }
+                lines.release(j);
             }
             let next = i + 1 + c;
-            if let Some(l) = lines.get(next) {
+            if let Some(l) = lines.line(next)? {
                 let l = l.trim();
                 if !l.is_empty() && !l.starts_with("ITEM:") {
                     return Err(Error::parse(
@@ -242,11 +253,16 @@ pub(crate) fn blocks(
         } else {
             // An item we do not use (e.g. `ELAPSED`): skip its value lines.
             i += 1;
-            while i < n && !lines[i].trim_start().starts_with("ITEM:") {
+            while lines
+                .line(i)?
+                .is_some_and(|l| !l.trim_start().starts_with("ITEM:"))
+            {
+                lines.release(i);
                 i += 1;
             }
         }
     }
+    let n = lines.count();
     if count.is_some() || cur.timestep.is_some() || cur.time.is_some() {
         return Err(Error::parse(
             path,
@@ -309,17 +325,63 @@ pub(crate) fn select<'a>(
     })
 }
 
-/// Parses the selected snapshots of a `dump custom` file (lengths in file units).
+/// Parses the selected snapshots of a `dump custom` text (lengths in file units).
 pub(crate) fn parse(path: &Path, text: &str, sel: TimestepSel) -> Result<Vec<RawSnapshot>> {
     let lines: Vec<&str> = text.lines().collect();
-    let all = blocks(path, &lines, "ATOMS", "NUMBER OF ATOMS")?;
+    let all = blocks(path, &mut Slice(&lines), "ATOMS", "NUMBER OF ATOMS")?;
     select(path, &all, sel)?
         .into_iter()
-        .map(|b| snapshot(path, &lines, b))
+        .map(|b| snapshot(path, &lines[b.first_row..b.first_row + b.count], b))
         .collect()
 }
 
-fn snapshot(path: &Path, lines: &[&str], b: &Block) -> Result<RawSnapshot> {
+/// The selected snapshots of a `dump custom` file, parsed one at a time: a first pass checks
+/// the structure of every snapshot (as [`parse`] does) and keeps only each one's header and
+/// byte offset; each snapshot's rows are then read when it is asked for. Memory is one
+/// snapshot, whatever the number in the file.
+pub(crate) struct DumpSnapshots {
+    path: std::path::PathBuf,
+    selected: std::vec::IntoIter<Block>,
+}
+
+impl DumpSnapshots {
+    /// Checks the structure of `path` and selects its snapshots.
+    pub fn open(path: &Path, sel: TimestepSel) -> Result<Self> {
+        let all = blocks(
+            path,
+            &mut FileLines::open(path)?,
+            "ATOMS",
+            "NUMBER OF ATOMS",
+        )?;
+        let selected: Vec<Block> = select(path, &all, sel)?.into_iter().cloned().collect();
+        Ok(DumpSnapshots {
+            path: path.to_path_buf(),
+            selected: selected.into_iter(),
+        })
+    }
+
+    /// Snapshots not yet returned.
+    pub fn remaining(&self) -> usize {
+        self.selected.len()
+    }
+}
+
+impl Iterator for DumpSnapshots {
+    type Item = Result<RawSnapshot>;
+    fn next(&mut self) -> Option<Self::Item> {
+        let b = self.selected.next()?;
+        Some(
+            super::lines::read_lines_at(&self.path, b.offset, b.count).and_then(|rows| {
+                let rows: Vec<&str> = rows.iter().map(String::as_str).collect();
+                snapshot(&self.path, &rows, &b)
+            }),
+        )
+    }
+}
+
+/// One snapshot from its block header and its row lines (`rows[k]` is file line
+/// `b.first_row + k + 1`).
+fn snapshot(path: &Path, rows: &[&str], b: &Block) -> Result<RawSnapshot> {
     let col = |names: &[&str]| -> Option<usize> {
         names
             .iter()
@@ -405,7 +467,7 @@ fn snapshot(path: &Path, lines: &[&str], b: &Block) -> Result<RawSnapshot> {
     for k in 0..b.count {
         let ln = b.first_row + k + 1; // 1-based line number
         toks.clear();
-        toks.extend(lines[b.first_row + k].split_whitespace());
+        toks.extend(rows[k].split_whitespace());
         if toks.len() != nc {
             return Err(Error::parse(
                 path,

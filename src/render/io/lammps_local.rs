@@ -61,7 +61,12 @@ pub(crate) fn parse(
     timestep: Option<u64>,
 ) -> Result<Vec<Bond>> {
     let lines: Vec<&str> = text.lines().collect();
-    let all = blocks(path, &lines, "ENTRIES", "NUMBER OF ENTRIES")?;
+    let all = blocks(
+        path,
+        &mut super::lines::Slice(&lines),
+        "ENTRIES",
+        "NUMBER OF ENTRIES",
+    )?;
     let b = match timestep {
         Some(t) => all.iter().find(|b| b.timestep == Some(t)).ok_or_else(|| {
             let have: Vec<String> = all

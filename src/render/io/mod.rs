@@ -10,6 +10,7 @@
 pub mod edem;
 pub mod lammps;
 pub mod lammps_local;
+mod lines;
 pub mod pairs;
 mod text;
 pub mod units;
@@ -275,48 +276,141 @@ pub(crate) struct RawSnapshot {
 /// # }
 /// ```
 pub fn read_particles(path: &Path, opts: &ReadOptions) -> Result<Vec<ParticleSnapshot>> {
-    let text = read_text(path)?;
-    let format = match opts.format {
-        Some(f) => f,
-        None => Format::detect(path, &text)?,
+    open_particles(path, opts)?.collect()
+}
+
+/// The selected snapshots of a particle file, read, converted to metres and checked one at a
+/// time as the iterator is advanced: for a LAMMPS dump (the multi-snapshot format of long
+/// runs) only one snapshot is in memory at a time, after a first pass has checked the
+/// structure of every snapshot. Other formats are read whole when opened.
+pub struct Snapshots {
+    path: std::path::PathBuf,
+    length_unit: Option<LengthUnit>,
+    source: SnapshotSource,
+}
+
+enum SnapshotSource {
+    Read(std::vec::IntoIter<RawSnapshot>),
+    Dump(lammps::DumpSnapshots),
+}
+
+impl Snapshots {
+    /// Snapshots not yet returned.
+    pub fn remaining(&self) -> usize {
+        match &self.source {
+            SnapshotSource::Read(v) => v.len(),
+            SnapshotSource::Dump(d) => d.remaining(),
+        }
+    }
+}
+
+impl Iterator for Snapshots {
+    type Item = Result<ParticleSnapshot>;
+    fn next(&mut self) -> Option<Self::Item> {
+        let raw = match &mut self.source {
+            SnapshotSource::Read(v) => Ok(v.next()?),
+            SnapshotSource::Dump(d) => d.next()?,
+        };
+        Some(raw.and_then(|raw| to_metres(&self.path, raw, self.length_unit)))
+    }
+}
+
+/// Opens `path` for reading its selected snapshots one at a time (see [`Snapshots`]); format,
+/// structure and selection errors are returned here, errors inside a snapshot by the iterator.
+pub fn open_particles(path: &Path, opts: &ReadOptions) -> Result<Snapshots> {
+    let streamed = match opts.format {
+        Some(f) => f == Format::LammpsDump,
+        None => dump_by_content(path)? == Some(Format::LammpsDump),
     };
-    let raws = match format {
-        Format::LammpsDump => lammps::parse(path, &text, opts.timestep)?,
-        Format::LammpsLocal => return Err(Error::parse(
-            path,
-            None,
-            "this is a `dump local` file (bond/contact pairs, no particles); pass it with --bonds",
-        )),
-        Format::Yade => vec![yade::parse(path, &text)?],
-        Format::Vtk => vec![vtk::parse(path, &text)?],
-        Format::Vtp => vec![vtp::parse(path, &text)?],
-        Format::Edem => edem::parse(path, &text, &opts.columns, opts.timestep)?,
+    let source = if streamed {
+        SnapshotSource::Dump(lammps::DumpSnapshots::open(path, opts.timestep)?)
+    } else {
+        let text = read_text(path)?;
+        let format = match opts.format {
+            Some(f) => f,
+            None => Format::detect(path, &text)?,
+        };
+        let raws = match format {
+            Format::LammpsDump => lammps::parse(path, &text, opts.timestep)?,
+            Format::LammpsLocal => return Err(Error::parse(
+                path,
+                None,
+                "this is a `dump local` file (bond/contact pairs, no particles); pass it with --bonds",
+            )),
+            Format::Yade => vec![yade::parse(path, &text)?],
+            Format::Vtk => vec![vtk::parse(path, &text)?],
+            Format::Vtp => vec![vtp::parse(path, &text)?],
+            Format::Edem => edem::parse(path, &text, &opts.columns, opts.timestep)?,
+        };
+        SnapshotSource::Read(raws.into_iter())
     };
-    let mut out = Vec::with_capacity(raws.len());
-    for raw in raws {
-        let factor = units::resolve(path, &raw.unit, opts.length_unit)?;
-        let mut p = raw.particles;
-        if factor != 1.0 {
-            for q in &mut p.positions {
+    Ok(Snapshots {
+        path: path.to_path_buf(),
+        length_unit: opts.length_unit,
+        source,
+    })
+}
+
+/// [`Format::detect`]'s answer for a file whose first non-blank line is an `ITEM:` line (a
+/// LAMMPS dump, custom or local), read line by line up to its first data header; `None` for
+/// any other file.
+fn dump_by_content(path: &Path) -> Result<Option<Format>> {
+    use lines::LineSource;
+    let mut src = lines::FileLines::open(path)?;
+    let mut i = 0;
+    let first = loop {
+        match src.line(i)? {
+            None => return Ok(None),
+            Some(l) if l.trim().is_empty() => {}
+            Some(l) => break l.trim().to_string(),
+        }
+        src.release(i);
+        i += 1;
+    };
+    if !first.starts_with("ITEM:") {
+        return Ok(None);
+    }
+    while let Some(l) = src.line(i)? {
+        let l = l.trim();
+        if l.starts_with("ITEM: ATOMS") {
+            return Ok(Some(Format::LammpsDump));
+        }
+        if l.starts_with("ITEM: ENTRIES") || l.starts_with("ITEM: NUMBER OF ENTRIES") {
+            return Ok(Some(Format::LammpsLocal));
+        }
+        src.release(i);
+        i += 1;
+    }
+    Ok(Some(Format::LammpsDump))
+}
+
+/// A reader's snapshot in metres, checked.
+fn to_metres(
+    path: &Path,
+    raw: RawSnapshot,
+    length_unit: Option<LengthUnit>,
+) -> Result<ParticleSnapshot> {
+    let factor = units::resolve(path, &raw.unit, length_unit)?;
+    let mut p = raw.particles;
+    if factor != 1.0 {
+        for q in &mut p.positions {
+            for c in q.iter_mut() {
+                *c *= factor;
+            }
+        }
+        for r in &mut p.radii {
+            *r *= factor;
+        }
+        if let (Some(v), Some(vf)) = (p.velocities.as_mut(), raw.unit.velocity_factor(factor)) {
+            for q in v.iter_mut() {
                 for c in q.iter_mut() {
-                    *c *= factor;
-                }
-            }
-            for r in &mut p.radii {
-                *r *= factor;
-            }
-            if let (Some(v), Some(vf)) = (p.velocities.as_mut(), raw.unit.velocity_factor(factor)) {
-                for q in v.iter_mut() {
-                    for c in q.iter_mut() {
-                        *c *= vf;
-                    }
+                    *c *= vf;
                 }
             }
         }
-        check(path, &p, &raw.unit, opts.length_unit)?;
-        out.push(p);
     }
-    Ok(out)
+    check(path, &p, &raw.unit, length_unit)?;
+    Ok(p)
 }
 
 /// Reads the bonds of `particles` from a bonds file (`dump local`, or a VTK/VTP file with
