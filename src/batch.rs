@@ -288,6 +288,7 @@ fn score_one_named(
     opts: &BatchOptions,
     overlay_file: &str,
 ) -> ScoreRow {
+    test_panic_hook(&input.path);
     let mrow = manifest.and_then(|m| m.lookup(&input.path));
     let mut row = score_one_failed(input, manifest);
     let result = (|| -> Result<Summary, Error> {
@@ -406,6 +407,25 @@ pub fn score_batch(
             r
         })
         .collect()
+}
+
+/// The environment variable of the panic-isolation test hook (see [`test_panic_hook`]).
+pub const TEST_PANIC_ENV: &str = "CUTFACE_TEST_PANIC_ON";
+
+/// Test hook: processing an input whose path contains the (non-empty) value of the
+/// environment variable [`TEST_PANIC_ENV`] panics, as a bug in a decoder or a stage would.
+/// It lets the tests show, on the real binary, that such a panic becomes that input's failed
+/// row and the rest of the batch is written (docs/reliability.md). Unset, it does nothing.
+pub fn test_panic_hook(path: &std::path::Path) {
+    if let Some(v) = std::env::var_os(TEST_PANIC_ENV) {
+        let v = v.to_string_lossy();
+        if !v.is_empty() && path.to_string_lossy().contains(v.as_ref()) {
+            panic!(
+                "test hook {TEST_PANIC_ENV}: a panic while processing {}",
+                path.display()
+            );
+        }
+    }
 }
 
 /// The text of a caught panic.

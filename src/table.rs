@@ -133,7 +133,7 @@ impl Table {
         self.rows.push(row);
     }
 
-    /// Parses column `name` as numbers: an empty cell (or `NA`, `NaN`, `nan`) is `None`;
+    /// Parses column `name` as numbers: an empty cell (or `NA`) is `None`;
     /// anything else that is not a finite number is an error naming the column, the line and
     /// the cell.
     pub fn f64_column(&self, name: &str) -> Result<Vec<Option<f64>>> {
@@ -269,19 +269,46 @@ pub fn parse_csv_records(
                 ),
             ));
         }
+        if let Some((c, cell)) = headers
+            .iter()
+            .zip(rec.iter())
+            .find(|(_, cell)| is_non_finite(cell))
+        {
+            return Err(Error::column(
+                Some(path),
+                c.as_str(),
+                format!(
+                    "line {}: `{}` is not a finite number (leave the cell empty when there is no \
+                     value)",
+                    line.unwrap_or(0),
+                    crate::error::clip_line(cell.trim(), 40)
+                ),
+            ));
+        }
         row(&rec);
     }
     Ok(headers)
+}
+
+/// Whether a cell reads as a number that is not finite (`NaN`, `inf`, `-Infinity`, `1e999`):
+/// in any table cutface reads that is an error naming the cell, never a missing value (an
+/// empty cell, or `NA`, is the missing value; cutface writes non-finite figures as empty cells).
+pub fn is_non_finite(cell: &str) -> bool {
+    let t = cell.trim();
+    // Cheap first test: a non-finite float spells n(an), i(nf) or has an exponent.
+    t.bytes()
+        .any(|b| matches!(b, b'n' | b'N' | b'i' | b'I' | b'e' | b'E'))
+        && t.parse::<f64>().is_ok_and(|v| !v.is_finite())
 }
 
 /// A cell that is not a finite number (see [`parse_cell`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct NotANumber;
 
-/// Parses one cell: `Ok(None)` for empty / NA, `Err` for non-numbers and infinities.
+/// Parses one cell: `Ok(None)` for empty / NA, `Err` for non-numbers, NaN and infinities.
 pub fn parse_cell(s: &str) -> std::result::Result<Option<f64>, NotANumber> {
     let t = s.trim();
-    if t.is_empty() || t.eq_ignore_ascii_case("na") || t.eq_ignore_ascii_case("nan") {
+    if t.is_empty() || t.eq_ignore_ascii_case("na") {
         return Ok(None);
     }
     match t.parse::<f64>() {
@@ -375,11 +402,24 @@ mod tests {
     fn csv_round_trip_and_json_types() {
         let mut t = Table::new(["a", "b", "c"]);
         t.rows.push(vec!["1".into(), "x,y".into(), String::new()]);
-        t.rows.push(vec!["2.5".into(), "true".into(), "NaN".into()]);
+        t.rows.push(vec!["2.5".into(), "true".into(), "NA".into()]);
         let bytes = t.to_csv_bytes();
         let back = Table::parse_csv(Path::new("t.csv"), &bytes).unwrap();
         assert_eq!(back.columns, t.columns);
         assert_eq!(back.rows, t.rows);
+        assert_eq!(back.f64_column("c").unwrap(), [None, None]);
+        // A non-finite number in any cell is an error naming file, column and line.
+        for bad in ["NaN", " -inf", "Infinity", "1e999"] {
+            t.rows[1][2] = bad.into();
+            let e = Table::parse_csv(Path::new("t.csv"), &t.to_csv_bytes())
+                .unwrap_err()
+                .to_string();
+            let want = format!("t.csv: column `c`: line 3: `{}` is not a finite number", bad.trim());
+            assert!(e.starts_with(&want), "{e}");
+        }
+        for fine in ["1e300", "nano", "info", "e", "NA"] {
+            assert!(!is_non_finite(fine), "{fine}");
+        }
         let j = t.to_json();
         assert_eq!(j[0]["a"], serde_json::json!(1));
         assert_eq!(j[0]["b"], serde_json::json!("x,y"));

@@ -573,3 +573,275 @@ fn non_utf8_file_names_are_failed_rows_not_lossy_paths() {
     let bad = t.rows.iter().position(|r| r[0].starts_with("bad")).unwrap();
     assert!(t.get(bad, "error").unwrap().contains("not valid UTF-8"));
 }
+
+/// A `cutface` run in `dir` with `CUTFACE_TEST_PANIC_ON` set to `on` (the test hook that makes
+/// processing an input whose path contains `on` panic, as a bug would).
+fn run_with_panic_on(dir: &Path, on: &str, args: &[&str]) -> std::process::Output {
+    Command::new(bin())
+        .args(args)
+        .current_dir(dir)
+        .env(cutface::batch::TEST_PANIC_ENV, on)
+        .output()
+        .expect("run cutface")
+}
+
+/// Point 3: a panic while scoring one photo of a batch becomes that photo's failed row naming
+/// it, and the other photos are scored and written. Without the isolation the panic ends the
+/// process (exit 101) and no table is written.
+#[test]
+fn a_panic_on_one_photo_is_its_failed_row_and_the_batch_is_written() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    photos(p);
+    let o = run_with_panic_on(p, "s002", &["score", "photos", "--out", "s.csv", "--quiet"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let t = Table::read_csv(&p.join("s.csv")).unwrap();
+    assert_eq!(t.rows.len(), 3, "{:?}", t.rows);
+    for i in 0..3 {
+        let (sample, status) = (t.get(i, "sample").unwrap(), t.get(i, "status").unwrap());
+        if sample == "s002" {
+            assert_eq!(status, "failed");
+            let e = t.get(i, "error").unwrap();
+            assert!(
+                e.contains("s002.png") && e.contains("internal error (a bug"),
+                "{e}"
+            );
+        } else {
+            assert_eq!(status, "ok", "{:?}", t.rows[i]);
+        }
+    }
+}
+
+/// Point 3, for `render`: a panic while rendering one particle file is its failed row; the
+/// other file's rows are written.
+#[test]
+fn a_panic_on_one_particle_file_is_its_failed_row_and_the_batch_is_written() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    let dump = crate::util::fixtures().join("formats/lammps_dump_custom_example.txt");
+    std::fs::copy(&dump, p.join("a.dump")).unwrap();
+    std::fs::copy(&dump, p.join("b.dump")).unwrap();
+    let o = run_with_panic_on(
+        p,
+        "b.dump",
+        &["render", "a.dump", "b.dump", "--out", "r.csv"],
+    );
+    assert_ne!(o.status.code(), Some(101), "{}", text(&o));
+    let t = Table::read_csv(&p.join("r.csv")).unwrap();
+    let b: Vec<usize> = (0..t.rows.len())
+        .filter(|&i| t.get(i, "path") == Some("b.dump"))
+        .collect();
+    assert_eq!(b.len(), 1, "{:?}", t.rows);
+    assert_eq!(t.get(b[0], "status"), Some("failed"));
+    assert!(
+        t.get(b[0], "error")
+            .unwrap()
+            .contains("b.dump: internal error (a bug"),
+        "{:?}",
+        t.rows[b[0]]
+    );
+    assert!(
+        (0..t.rows.len()).any(|i| t.get(i, "path") == Some("a.dump")),
+        "{:?}",
+        t.rows
+    );
+}
+
+/// Point 5: a non-finite value in a table other than a manifest (validate's measurements,
+/// compare's input) read as an empty cell; now it stops the command naming file, column and
+/// line. An empty cell (or `NA`) is still a missing value.
+#[test]
+fn non_finite_cells_in_any_table_are_errors_naming_the_cell() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    let header = "tool,blade_angle_deg,peak_radial_n\n";
+    let mut rows = String::new();
+    for i in 0..12 {
+        rows.push_str(&format!("a,30,{}\n", 10 + i));
+    }
+    for (cell, line) in [("NaN", 4), ("inf", 4), ("-Infinity", 4), ("1e999", 4)] {
+        let body = rows.replacen("a,30,12\n", &format!("a,30,{cell}\n"), 1);
+        std::fs::write(p.join("m.csv"), format!("{header}{body}")).unwrap();
+        let o = run_in(
+            p,
+            &[
+                "validate",
+                "--measured",
+                "m.csv",
+                "--no-plots",
+                "--no-history",
+                "--json",
+            ],
+        );
+        assert_eq!(o.status.code(), Some(2), "{cell}: {}", text(&o));
+        let want =
+            format!("m.csv: column `peak_radial_n`: line {line}: `{cell}` is not a finite number");
+        assert!(stderr(&o).contains(&want), "{cell}: {}", text(&o));
+        let o = run_in(p, &["compare", "m.csv", "--metric", "peak_radial_n"]);
+        assert_eq!(o.status.code(), Some(2), "{cell}: {}", text(&o));
+        assert!(stderr(&o).contains(&want), "{cell}: {}", text(&o));
+    }
+    // `NA` and an empty cell are missing values, not errors.
+    let body = rows
+        .replacen("a,30,12\n", "a,30,NA\n", 1)
+        .replacen("a,30,13\n", "a,30,\n", 1);
+    std::fs::write(p.join("m.csv"), format!("{header}{body}")).unwrap();
+    let o = run_in(
+        p,
+        &[
+            "validate",
+            "--measured",
+            "m.csv",
+            "--no-plots",
+            "--no-history",
+            "--json",
+            "--no-search",
+        ],
+    );
+    let e = stderr(&o);
+    assert!(!e.contains("finite"), "{}", text(&o));
+}
+
+/// A `dump custom` text of `frames` snapshots of a 12 × 12 × 20 cube of particles.
+fn cube_dump(frames: usize) -> String {
+    let r = 2.5e-4;
+    let mut s = String::new();
+    for t in 0..frames {
+        s.push_str(&format!(
+            "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n\
+             -0.01 0.01\n-0.01 0.01\n-0.001 0.02\nITEM: ATOMS id type x y z radius\n",
+            t * 100,
+            12 * 12 * 20
+        ));
+        let mut id = 1;
+        for k in 0..20 {
+            for j in 0..12 {
+                for i in 0..12 {
+                    let dx = 1e-6 * t as f64;
+                    s.push_str(&format!(
+                        "{id} 1 {:e} {:e} {:e} {r:e}\n",
+                        (i as f64 - 5.5) * 2.0 * r + dx,
+                        (j as f64 - 5.5) * 2.0 * r,
+                        k as f64 * 2.0 * r
+                    ));
+                    id += 1;
+                }
+            }
+        }
+    }
+    s
+}
+
+/// Point 4: `render --timestep all` reads one snapshot at a time. Every snapshot of a
+/// generated dump gives its rows, the same as rendering that time step alone; a snapshot with
+/// a bad value further on is that snapshot's failed row (naming its line) after the rows of
+/// the snapshots before it. (The memory figure is in docs/reliability.md.)
+#[test]
+fn render_timestep_all_streams_the_snapshots() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    std::fs::write(p.join("c.dump"), cube_dump(4)).unwrap();
+    let o = run_in(
+        p,
+        &[
+            "render",
+            "c.dump",
+            "--timestep",
+            "all",
+            "--azimuths",
+            "0",
+            "--out",
+            "all.csv",
+        ],
+    );
+    assert_ne!(o.status.code(), Some(101), "{}", text(&o));
+    let all = Table::read_csv(&p.join("all.csv")).unwrap();
+    let steps: Vec<&str> = all
+        .rows
+        .iter()
+        .map(|r| r[all.col("timestep").unwrap()].as_str())
+        .collect();
+    for t in ["0", "100", "200", "300"] {
+        assert!(steps.contains(&t), "{steps:?}");
+        // The rows of one step equal those of rendering that step alone (but for the name).
+        let out = format!("t{t}.csv");
+        let o = run_in(
+            p,
+            &[
+                "render",
+                "c.dump",
+                "--timestep",
+                t,
+                "--azimuths",
+                "0",
+                "--out",
+                &out,
+            ],
+        );
+        assert_ne!(o.status.code(), Some(101), "{}", text(&o));
+        let one = Table::read_csv(&p.join(&out)).unwrap();
+        let figs = |tb: &Table, i: usize| -> Vec<String> {
+            [
+                "ra_c_px",
+                "particles",
+                "piece",
+                "status",
+                "crop_x0",
+                "crop_x1",
+            ]
+            .iter()
+            .map(|c| tb.get(i, c).unwrap_or("").to_string())
+            .collect()
+        };
+        let mine: Vec<Vec<String>> = (0..all.rows.len())
+            .filter(|&i| steps[i] == t)
+            .map(|i| figs(&all, i))
+            .collect();
+        let alone: Vec<Vec<String>> = (0..one.rows.len()).map(|i| figs(&one, i)).collect();
+        assert_eq!(mine, alone, "timestep {t}");
+    }
+    // Snapshot 3 of 4 has a bad radius: snapshots 1 and 2 keep their rows, then a failed row.
+    let text3 = cube_dump(4);
+    let header = "ITEM: ATOMS id type x y z radius\n";
+    let third = text3.match_indices(header).nth(2).unwrap().0 + header.len();
+    let mut bad = text3.clone();
+    let end = third + bad[third..].find('\n').unwrap();
+    let line_no = bad[..third].matches('\n').count() + 1;
+    bad.replace_range(third..end, "1 1 0 0 0 x");
+    std::fs::write(p.join("bad.dump"), bad).unwrap();
+    let o = run_in(
+        p,
+        &[
+            "render",
+            "bad.dump",
+            "--timestep",
+            "all",
+            "--azimuths",
+            "0",
+            "--out",
+            "bad.csv",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let t = Table::read_csv(&p.join("bad.csv")).unwrap();
+    let st = t.col("status").unwrap();
+    let last = t.rows.last().unwrap();
+    assert_eq!(last[st], "failed");
+    let e = &last[t.col("error").unwrap()];
+    assert!(e.contains(&format!("bad.dump:{line_no}:")), "{e}");
+    let ts = t.col("timestep").unwrap();
+    let before: Vec<&str> = t.rows[..t.rows.len() - 1]
+        .iter()
+        .map(|r| r[ts].as_str())
+        .collect();
+    assert!(
+        before.contains(&"0") && before.contains(&"100"),
+        "{:?}",
+        t.rows
+    );
+    assert!(
+        !before.contains(&"200") && !before.contains(&"300"),
+        "{:?}",
+        t.rows
+    );
+}

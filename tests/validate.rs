@@ -848,7 +848,7 @@ fn empty_cells_single_replicates_and_failed_rows_are_reported() {
     let m = t.col("moisture_pct").unwrap();
     let pr = t.col("peak_radial_n").unwrap();
     t.rows[0][m].clear();
-    t.rows[1][pr] = "NaN".into();
+    t.rows[1][pr].clear();
     // A condition with a single row (an extra blade angle cut once).
     let mut extra = t.rows[2].clone();
     extra[t.col("blade_angle_deg").unwrap()] = "33".into();

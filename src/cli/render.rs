@@ -399,6 +399,7 @@ fn render_file(
     manifest: Option<&Manifest>,
     cfg: &Config,
 ) -> anyhow::Result<Vec<ScoreRow>> {
+    cutface::batch::test_panic_hook(path);
     let mrow = manifest.and_then(|m| m.lookup(path));
     let carried = match (manifest, mrow) {
         (Some(m), Some(r)) => m.carried(r),
@@ -473,10 +474,9 @@ fn render_face(
     }
     if let (Some(d), Some(img)) = (&cfg.overlays, &f.image) {
         let ov = match &f.score {
-            Ok(sc) => cutface::section::overlay::draw(
-                &image::DynamicImage::ImageRgb8(img.clone()),
-                sc,
-            ),
+            Ok(sc) => {
+                cutface::section::overlay::draw(&image::DynamicImage::ImageRgb8(img.clone()), sc)
+            }
             Err(e) => {
                 let mut i = img.clone();
                 let msg = e.to_string();

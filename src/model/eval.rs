@@ -54,7 +54,13 @@ pub const CACHE_CAP: usize = 4096;
 pub const CACHE_BYTES: usize = 256 << 20;
 
 impl CacheInner {
-    fn insert(&mut self, key: Vec<u64>, value: Arc<Vec<f64>>, max_entries: usize, max_bytes: usize) {
+    fn insert(
+        &mut self,
+        key: Vec<u64>,
+        value: Arc<Vec<f64>>,
+        max_entries: usize,
+        max_bytes: usize,
+    ) {
         self.clock += 1;
         let bytes = value.len() * std::mem::size_of::<f64>();
         let entry = CacheEntry {
@@ -120,10 +126,12 @@ impl BaseCache {
         // Evaluated outside the lock so other threads (other Jacobian columns) proceed.
         let v = Arc::new(model.evaluate(theta)?);
         self.misses.fetch_add(1, Ordering::Relaxed);
-        self.inner
-            .lock()
-            .expect("cache lock")
-            .insert(key, v.clone(), self.max_entries, self.max_bytes);
+        self.inner.lock().expect("cache lock").insert(
+            key,
+            v.clone(),
+            self.max_entries,
+            self.max_bytes,
+        );
         Ok(v)
     }
 

@@ -144,11 +144,7 @@ pub fn open<'a>(
     opts: &'a ReadOptions,
 ) -> Result<impl ExactSizeIterator<Item = Result<ParticleSnapshot>> + 'a> {
     let snaps = io::open_particles(path, opts)?;
-    Ok(WithBonds {
-        snaps,
-        bonds,
-        opts,
-    })
+    Ok(WithBonds { snaps, bonds, opts })
 }
 
 struct WithBonds<'a> {

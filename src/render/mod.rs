@@ -16,7 +16,8 @@ pub use batch::{BatchParams, FaceResult};
 pub use face::{picture, pieces, render_piece, Look, Piece};
 pub use fragment::{retained, Axis, End, Fragment, FragmentParams, Loose, Pieces};
 pub use io::{
-    open_particles, read_bonds, read_particles, Bond, FileId, Format, ParticleSnapshot, ReadOptions, TimestepSel,
+    open_particles, read_bonds, read_particles, Bond, FileId, Format, ParticleSnapshot,
+    ReadOptions, TimestepSel,
 };
 pub use rows::{cut_id, face_row, failed_row, sample_name, RowSource, FACE_COLUMNS};
 pub use view::{View, ViewParams};

@@ -6,8 +6,7 @@
 use super::data::{Dataset, Roles};
 use crate::error::{Error, Result};
 use crate::model::{
-    builtin, AnalyticInputs, BaseCache, Effect, Evaluator, ModelKind, ModelSpec,
-    ToolInputs,
+    builtin, AnalyticInputs, BaseCache, Effect, Evaluator, ModelKind, ModelSpec, ToolInputs,
 };
 use crate::table::Table;
 use rand::{Rng, SeedableRng};

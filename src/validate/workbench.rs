@@ -529,7 +529,9 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
         .iter()
         .enumerate()
         .map(|(k, o)| {
-            let idx: Vec<usize> = (0..points.len()).filter(|&i| points[i].obs() == k).collect();
+            let idx: Vec<usize> = (0..points.len())
+                .filter(|&i| points[i].obs() == k)
+                .collect();
             let ps: Vec<&Point> = idx.iter().map(|&i| &points[i]).collect();
             let rs: Vec<f64> = idx.iter().map(|&i| resid[i]).collect();
             let st = error_stats(&ps, &rs, &pred, no, 0);
@@ -638,7 +640,9 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
         .iter()
         .enumerate()
         .map(|(k, o)| {
-            let idx: Vec<usize> = (0..points.len()).filter(|&i| points[i].obs() == k).collect();
+            let idx: Vec<usize> = (0..points.len())
+                .filter(|&i| points[i].obs() == k)
+                .collect();
             (
                 o.clone(),
                 idx.iter().map(|&i| points[i].row()).collect(),
@@ -824,8 +828,7 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
                 c.chi2 = f.out.chi2;
                 c.chi2_dof = f.out.chi2 / dof.max(1) as f64;
                 c.delta_aic = f.out.chi2 - base.out.chi2 + 2.0 * c.k as f64;
-                c.delta_bic =
-                    f.out.chi2 - base.out.chi2 + c.k as f64 * (n_fit as f64).ln();
+                c.delta_bic = f.out.chi2 - base.out.chi2 + c.k as f64 * (n_fit as f64).ln();
                 c.lrt = (base.out.chi2 - f.out.chi2).max(0.0) / phi;
                 c.lrt_p = chi2_sf(c.lrt, c.k as f64);
                 c.converged = f.out.converged;

@@ -1,7 +1,14 @@
 //! Benchmark (issue 5, item 7): one validate run with 8 candidate effects over 2,000 measured
 //! rows, target < 2 s. Prints medians side by side (rows, threads) and the ratio to the target.
 //!
+//! Then (issue 12) the peak memory of `cutface validate` on a large measurement table, target
+//! under 1 GB for 50 MB: the table is the shipped `fixtures/validate/bench.csv` (500 cuts)
+//! repeated with renamed samples until it reaches `CUTFACE_BENCH_VALIDATE_MB` (default 50;
+//! 0 skips it), and the binary runs on it under `/usr/bin/time` (peak RSS), with the candidate
+//! search and with `--no-search`. About 2 minutes on 2 cores.
+//!
 //!     cargo bench --bench validate
+//!     CUTFACE_BENCH_VALIDATE_MB=0 cargo bench --bench validate   # timings only
 
 #[path = "common.rs"]
 mod common;
@@ -10,7 +17,66 @@ use cutface::model::{parse_effects_toml, ModelSpec};
 use cutface::validate::synth::{self, Design};
 use cutface::validate::{validate, Dataset, Options, Roles};
 use std::path::Path;
+use std::process::Command;
 use std::time::Instant;
+
+/// `bench.csv` repeated (samples renamed `c<k>_<n>`) until it is at least `mb` MB; returns
+/// the rows written.
+fn big_table(path: &Path, mb: usize) -> usize {
+    let src = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/validate/bench.csv"),
+    )
+    .unwrap();
+    let mut lines = src.lines();
+    let header = lines.next().unwrap();
+    let body: Vec<&str> = lines.collect();
+    let mut out = String::with_capacity(mb * 1_000_000 + 100_000);
+    out.push_str(header);
+    out.push('\n');
+    let mut rows = 0;
+    let mut k = 1;
+    while out.len() < mb * 1_000_000 {
+        for l in &body {
+            // `cut00001,...` -> `c<k>_00001,...`
+            out.push_str(&format!("c{k}_{}\n", l.strip_prefix("cut").unwrap_or(l)));
+            rows += 1;
+        }
+        k += 1;
+    }
+    std::fs::write(path, out).unwrap();
+    rows
+}
+
+/// Peak RSS (MB) and wall time (s) of `cutface validate` on `table`, and its report.
+fn validate_peak(table: &Path, extra: &[&str]) -> (f64, f64, String) {
+    let dir = table.parent().unwrap();
+    let tfile = dir.join("time.txt");
+    let out = dir.join("out");
+    let _ = std::fs::remove_dir_all(&out);
+    let t0 = Instant::now();
+    let o = Command::new("/usr/bin/time")
+        .args(["-f", "%M", "-o"])
+        .arg(&tfile)
+        .arg(env!("CARGO_BIN_EXE_cutface"))
+        .args(["validate", "--measured"])
+        .arg(table)
+        .args(["--no-plots", "--no-history", "--json", "--out"])
+        .arg(&out)
+        .args(extra)
+        .output()
+        .expect("run /usr/bin/time cutface");
+    let wall = t0.elapsed().as_secs_f64();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let kb: f64 = std::fs::read_to_string(&tfile)
+        .unwrap()
+        .lines()
+        .last()
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    (kb / 1024.0, wall, String::from_utf8_lossy(&o.stdout).into_owned())
+}
 
 const USER_EFFECTS: &str = r#"
 [effect.temperature_softening]
@@ -82,6 +148,29 @@ fn main() {
         println!(
             "{n:>6} {th:>8} {how:>12} {m:>12.3} {:>13.3}x {ev:>18}",
             m / 2.0
+        );
+    }
+
+    let mb: usize = common::env_or("CUTFACE_BENCH_VALIDATE_MB", 50);
+    if mb == 0 {
+        return;
+    }
+    if !Path::new("/usr/bin/time").exists() {
+        println!("validate memory: /usr/bin/time not found, skipped");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let table = dir.path().join("big.csv");
+    let rows = big_table(&table, mb);
+    let size = std::fs::metadata(&table).unwrap().len() as f64 / 1e6;
+    println!("\nvalidate memory: {size:.1} MB table, {rows} rows (bench.csv repeated)");
+    println!("{:>14} {:>14} {:>10} {:>16}", "run", "peak RSS MB", "wall s", "vs 1 GB target");
+    for (name, extra) in [("search", &[][..]), ("--no-search", &["--no-search"][..])] {
+        let (peak, wall, report) = validate_peak(&table, extra);
+        assert!(report.contains("\"rows_used\""), "a report");
+        println!(
+            "{name:>14} {peak:>14.0} {wall:>10.1} {:>15.2}x",
+            peak / 1000.0
         );
     }
 }

@@ -542,4 +542,61 @@ mod tests {
         assert_eq!(p.radii[0], 0.1);
         assert_eq!(p.timestep, Some(5));
     }
+
+    /// A dump of `frames` snapshots of 30 atoms, atom `i` of frame `t` at (i, t, 0) µm·10.
+    fn many(frames: usize) -> String {
+        let mut s = String::new();
+        for t in 0..frames {
+            s.push_str(&format!(
+                "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n30\nITEM: BOX BOUNDS pp pp pp\n\
+                 0 1\n0 1\n0 1\nITEM: ATOMS id x y z radius\n",
+                10 * t
+            ));
+            for i in 0..30 {
+                s.push_str(&format!("{} {}e-5 {}e-5 0 2.5e-4\n", i + 1, i, t));
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn streamed_snapshots_equal_the_parsed_ones_and_hold_a_few_lines() {
+        let text = many(50);
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("m.dump");
+        std::fs::write(&f, &text).unwrap();
+        for sel in [TimestepSel::All, TimestepSel::Last, TimestepSel::Step(120)] {
+            let whole = parse(&f, &text, sel).unwrap();
+            let d = DumpSnapshots::open(&f, sel).unwrap();
+            assert_eq!(d.remaining(), whole.len());
+            let streamed: Vec<RawSnapshot> = d.collect::<Result<_>>().unwrap();
+            assert_eq!(streamed.len(), whole.len());
+            for (a, b) in streamed.iter().zip(&whole) {
+                let (a, b) = (&a.particles, &b.particles);
+                assert_eq!(a.timestep, b.timestep);
+                assert_eq!(a.ids, b.ids);
+                assert_eq!(a.positions, b.positions);
+                assert_eq!(a.radii, b.radii);
+            }
+        }
+        // The structure pass over 50 × 39 lines holds a few lines at a time (at most an item
+        // line and the values after it: 4 for BOX BOUNDS, plus the next), not the file.
+        let mut src = FileLines::new(&f, text.as_bytes());
+        assert_eq!(
+            blocks(&f, &mut src, "ATOMS", "NUMBER OF ATOMS")
+                .unwrap()
+                .len(),
+            50
+        );
+        assert!(src.peak_held() <= 5, "{}", src.peak_held());
+        // A row that is not a number in snapshot 40 is that snapshot's error, naming its line;
+        // the 39 before it are read.
+        let bad = text.replacen("1 0e-5 39e-5 0 2.5e-4", "1 0e-5 x 0 2.5e-4", 1);
+        std::fs::write(&f, &bad).unwrap();
+        let got: Vec<Result<RawSnapshot>> =
+            DumpSnapshots::open(&f, TimestepSel::All).unwrap().collect();
+        assert!(got[..39].iter().all(|r| r.is_ok()));
+        let e = got[39].as_ref().unwrap_err().to_string();
+        assert!(e.contains(&format!(":{}:", 39 * 39 + 10)), "{e}");
+    }
 }

@@ -46,6 +46,8 @@ pub(crate) struct FileLines<R> {
     pos: u64,
     eof: bool,
     buf: Vec<u8>,
+    /// The most lines held at once (what a pass cost in memory).
+    peak: usize,
 }
 
 impl FileLines<BufReader<std::fs::File>> {
@@ -67,7 +69,14 @@ impl<R: BufRead> FileLines<R> {
             pos: 0,
             eof: false,
             buf: Vec::new(),
+            peak: 0,
         }
+    }
+
+    /// The most lines held at once so far.
+    #[cfg(test)]
+    pub fn peak_held(&self) -> usize {
+        self.peak
     }
 
     /// Reads the next line into `held`; false at the end.
@@ -101,13 +110,18 @@ impl<R: BufRead> FileLines<R> {
             )
         })?;
         self.held.push_back((start, line.to_string()));
+        self.peak = self.peak.max(self.held.len());
         Ok(true)
     }
 }
 
 impl<R: BufRead> LineSource for FileLines<R> {
     fn line(&mut self, i: usize) -> Result<Option<&str>> {
-        assert!(i >= self.first, "line {i} was released (first held {})", self.first);
+        assert!(
+            i >= self.first,
+            "line {i} was released (first held {})",
+            self.first
+        );
         while i >= self.first + self.held.len() {
             if !self.read_one()? {
                 return Ok(None);
@@ -174,7 +188,10 @@ mod tests {
         assert_eq!(f.line(want.len()).unwrap(), None);
         assert_eq!(f.count(), 4);
         // Byte offsets of each line's start: "a\r\n" is 3 bytes, "bb\n" 3, "\n" 1.
-        assert_eq!([f.offset(0), f.offset(1), f.offset(2), f.offset(3)], [0, 3, 6, 7]);
+        assert_eq!(
+            [f.offset(0), f.offset(1), f.offset(2), f.offset(3)],
+            [0, 3, 6, 7]
+        );
         f.release(3);
         assert_eq!(f.held.len(), 1);
         assert_eq!(f.line(3).unwrap(), Some("c"));
@@ -186,6 +203,6 @@ mod tests {
         let mut f = FileLines::new(Path::new("t"), bytes);
         assert_eq!(f.line(0).unwrap(), Some("ok"));
         let e = f.line(1).unwrap_err().to_string();
-        assert!(e.contains("line 2") && e.contains("UTF-8"), "{e}");
+        assert!(e.starts_with("t:2: not UTF-8"), "{e}");
     }
 }
