@@ -414,7 +414,10 @@ mod tests {
             let e = Table::parse_csv(Path::new("t.csv"), &t.to_csv_bytes())
                 .unwrap_err()
                 .to_string();
-            let want = format!("t.csv: column `c`: line 3: `{}` is not a finite number", bad.trim());
+            let want = format!(
+                "t.csv: column `c`: line 3: `{}` is not a finite number",
+                bad.trim()
+            );
             assert!(e.starts_with(&want), "{e}");
         }
         for fine in ["1e300", "nano", "info", "e", "NA"] {

@@ -75,7 +75,11 @@ fn validate_peak(table: &Path, extra: &[&str]) -> (f64, f64, String) {
         .trim()
         .parse()
         .unwrap();
-    (kb / 1024.0, wall, String::from_utf8_lossy(&o.stdout).into_owned())
+    (
+        kb / 1024.0,
+        wall,
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+    )
 }
 
 const USER_EFFECTS: &str = r#"
@@ -164,7 +168,10 @@ fn main() {
     let rows = big_table(&table, mb);
     let size = std::fs::metadata(&table).unwrap().len() as f64 / 1e6;
     println!("\nvalidate memory: {size:.1} MB table, {rows} rows (bench.csv repeated)");
-    println!("{:>14} {:>14} {:>10} {:>16}", "run", "peak RSS MB", "wall s", "vs 1 GB target");
+    println!(
+        "{:>14} {:>14} {:>10} {:>16}",
+        "run", "peak RSS MB", "wall s", "vs 1 GB target"
+    );
     for (name, extra) in [("search", &[][..]), ("--no-search", &["--no-search"][..])] {
         let (peak, wall, report) = validate_peak(&table, extra);
         assert!(report.contains("\"rows_used\""), "a report");

@@ -464,10 +464,11 @@ fn snapshot(path: &Path, rows: &[&str], b: &Block) -> Result<RawSnapshot> {
     };
     let mut toks: Vec<&str> = Vec::with_capacity(nc);
     let mut seen = std::collections::HashSet::with_capacity(b.count);
-    for k in 0..b.count {
+    debug_assert_eq!(rows.len(), b.count, "one line per row");
+    for (k, row) in rows.iter().enumerate() {
         let ln = b.first_row + k + 1; // 1-based line number
         toks.clear();
-        toks.extend(rows[k].split_whitespace());
+        toks.extend(row.split_whitespace());
         if toks.len() != nc {
             return Err(Error::parse(
                 path,
