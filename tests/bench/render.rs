@@ -6,6 +6,11 @@
 //!
 //! Run: `cargo bench --bench render` (`CUTFACE_BENCH_PHASES=1` also prints the stages of one
 //! rendered face).
+//!
+//! Then (issue 12) the peak memory of `cutface render --timestep all --images DIR` on a
+//! generated LAMMPS dump of 1 and of `CUTFACE_BENCH_RENDER_FRAMES` snapshots (default 60; 0
+//! skips it) of 7 880 particles each, under `/usr/bin/time` (peak RSS): one snapshot at a
+//! time, the peak must not grow with the number of snapshots. About 40 s.
 
 #[path = "common.rs"]
 mod common;
@@ -19,6 +24,87 @@ use cutface::section::{self, Params};
 use cutface::synth::{generate, SynthParams};
 use rayon::prelude::*;
 use std::time::Instant;
+
+/// A `dump custom` file of `frames` snapshots: a 4 mm-radius cylinder of 0.25 mm particles
+/// on a square lattice, 40 layers (7 880 particles), shifted a little from frame to frame.
+fn write_dump(path: &std::path::Path, frames: usize) {
+    use std::io::Write;
+    let r = 2.5e-4;
+    let mut pts = Vec::new();
+    for iz in 0..40 {
+        for ix in -16i32..=16 {
+            for iy in -16i32..=16 {
+                let (x, y) = (ix as f64 * 2.0 * r, iy as f64 * 2.0 * r);
+                if x * x + y * y <= 4e-3 * 4e-3 {
+                    pts.push([x, y, iz as f64 * 2.0 * r]);
+                }
+            }
+        }
+    }
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    for t in 0..frames {
+        write!(
+            f,
+            "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n\
+             -0.01 0.01\n-0.01 0.01\n-0.001 0.05\nITEM: ATOMS id type x y z radius vx vy vz\n",
+            t * 100,
+            pts.len()
+        )
+        .unwrap();
+        for (i, p) in pts.iter().enumerate() {
+            writeln!(
+                f,
+                "{} 1 {:.6e} {:.6e} {:.6e} {r:.6e} 0 0 {:.3e}",
+                i + 1,
+                p[0] + 1e-6 * t as f64,
+                p[1],
+                p[2],
+                1e-3 * t as f64
+            )
+            .unwrap();
+        }
+    }
+}
+
+/// Peak RSS (MB) of `cutface render FILE --timestep all --images DIR`.
+fn render_peak_mb(dump: &std::path::Path) -> f64 {
+    let dir = dump.parent().unwrap();
+    let tfile = dir.join("time.txt");
+    let imgs = dir.join(format!(
+        "img_{}",
+        dump.file_stem().unwrap().to_string_lossy()
+    ));
+    let out = dir.join(format!(
+        "{}.csv",
+        dump.file_stem().unwrap().to_string_lossy()
+    ));
+    let o = std::process::Command::new("/usr/bin/time")
+        .args(["-f", "%M", "-o"])
+        .arg(&tfile)
+        .arg(env!("CARGO_BIN_EXE_cutface"))
+        .arg("render")
+        .arg(dump)
+        .args(["--timestep", "all", "--force", "--images"])
+        .arg(&imgs)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("run /usr/bin/time cutface render");
+    assert!(
+        o.status.code() != Some(101),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let kb: f64 = std::fs::read_to_string(&tfile)
+        .unwrap()
+        .lines()
+        .last()
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    kb / 1024.0
+}
 
 fn ms(f: &mut dyn FnMut()) -> f64 {
     let t = Instant::now();
@@ -122,6 +208,22 @@ fn main() {
         b / d_png,
         b / d_jpg
     );
+
+    let frames: usize = common::env_or("CUTFACE_BENCH_RENDER_FRAMES", 60);
+    if frames > 0 && std::path::Path::new("/usr/bin/time").exists() {
+        let dir = tempfile::tempdir().unwrap();
+        let (one, many) = (dir.path().join("one.dump"), dir.path().join("many.dump"));
+        write_dump(&one, 1);
+        write_dump(&many, frames);
+        let mb = |p: &std::path::Path| std::fs::metadata(p).unwrap().len() as f64 / 1e6;
+        let (a, b) = (render_peak_mb(&one), render_peak_mb(&many));
+        println!("render --timestep all, peak RSS (one snapshot in memory at a time):");
+        println!("  1 snapshot ({:.1} MB file):        {a:8.0} MB", mb(&one));
+        println!(
+            "  {frames} snapshots ({:.1} MB file):      {b:8.0} MB",
+            mb(&many)
+        );
+    }
 }
 
 /// The stages of one face, single-threaded (medians of 9).
