@@ -48,10 +48,10 @@ struct CacheEntry {
 /// Entries kept at most (the bound that matters for small tables).
 pub const CACHE_CAP: usize = 4096;
 
-/// Bytes of cached predictions kept at most, 256 MiB (the bound that matters for large
+/// Bytes of cached predictions kept at most, 128 MiB (the bound that matters for large
 /// tables: with a `Vec<f64>` per entry of rows × outputs, 4096 entries of a 500 000-row table
 /// would be 80 GB).
-pub const CACHE_BYTES: usize = 256 << 20;
+pub const CACHE_BYTES: usize = 128 << 20;
 
 impl CacheInner {
     fn insert(
