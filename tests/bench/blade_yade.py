@@ -4,7 +4,8 @@
 # dt, force-only bonds, linear contacts, Cundall local damping 0.2.
 #
 #   python3 tests/bench/blade_yade.py [--out DIR] [--cutface target/release/cutface]
-#                                     [--reuse] [--timing-steps N]
+#                                     [--reuse] [--timing-steps N] [--strengths S1,S2 (Pa)]
+#                                     [--travel M (m)]
 #
 # prints "skipped: yade not installed" (exit 0) without Yade. Steps:
 # 1. cutface writes the stalk (fixtures/scenarios/blade_yade_stalk.toml: 5.5 mm × 26 mm along
@@ -40,7 +41,8 @@ SPEED = 0.2           # m/s, blade down (−y)
 TRAVEL = 4.0e-3       # m of blade travel after first contact
 GAP = 0.1e-3          # m between the blade and the stalk at t = 0
 SAMPLE = 200          # steps between force samples
-STRENGTHS = [1.352e6, 3.0e5]   # Pa, σc = τc (the calibrated default; a weak one that fails)
+STRENGTHS = [3.0e5, 7.0e5]     # Pa, σc = τc: two strengths at which the stalk fails within the
+                               # travel (at the calibrated 1.352 MPa neither code breaks a bond in 4 mm)
 R_STALK = 2.75e-3
 BLADE = dict(centre=(0.0, R_STALK + GAP + 1.0e-3, 13.0e-3), half=(4.5e-3, 1.0e-3, 0.5e-3))
 ANVILS = [dict(centre=(0.0, -R_STALK - 1.0e-3, z), half=(4.5e-3, 1.0e-3, 1.0e-3))
@@ -316,7 +318,7 @@ def plot(out):
 
 
 def main():
-    global REUSE, TIMING_STEPS
+    global REUSE, TIMING_STEPS, STRENGTHS, TRAVEL
     argv = sys.argv[1:]
     out = "blade-yade-out"
     exe = "target/release/cutface"
@@ -330,6 +332,13 @@ def main():
             REUSE = True
         elif a == "--timing-steps":
             TIMING_STEPS = int(argv.pop(0))
+        elif a == "--strengths":
+            STRENGTHS = [float(v) for v in argv.pop(0).split(",")]
+        elif a == "--travel":
+            TRAVEL = float(argv.pop(0))
+        else:
+            print("blade_yade.py: unknown option %s" % a, file=sys.stderr)
+            return 2
     if shutil.which("yade") is None:
         print("skipped: yade not installed")
         return 0
