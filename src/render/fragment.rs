@@ -292,7 +292,34 @@ pub fn clamped(p: &ParticleSnapshot, axis: Axis, end: End, clamp_depth: f64) -> 
     }
 }
 
-/// Chooses the fragment attached to the clamp at `end`.
+/// The particles marked fixed (the snapshot's `fixed` attribute) in the half of the stalk
+/// nearer `end` along `axis` (the halves split at the mid-point of the particles' extent);
+/// empty without the attribute.
+pub fn fixed_near(p: &ParticleSnapshot, axis: Axis, end: End) -> Vec<usize> {
+    let Some(fixed) = &p.fixed else {
+        return Vec::new();
+    };
+    let a = axis.index();
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (q, r) in p.positions.iter().zip(&p.radii) {
+        lo = lo.min(q[a] - r);
+        hi = hi.max(q[a] + r);
+    }
+    let mid = 0.5 * (lo + hi);
+    (0..p.len())
+        .filter(|&i| {
+            fixed[i]
+                && match end {
+                    End::Min => p.positions[i][a] < mid,
+                    End::Max => p.positions[i][a] >= mid,
+                }
+        })
+        .collect()
+}
+
+/// Chooses the fragment attached to the clamp at `end`: the fragments holding the snapshot's
+/// fixed particles near that end when it marks any, else the fragments reaching the end region
+/// that hold at least `min_piece_frac` of the particles (else the largest one).
 ///
 /// # Panics
 /// When `p` is empty (readers never return an empty snapshot).
@@ -341,8 +368,19 @@ pub fn retained(p: &ParticleSnapshot, axis: Axis, end: End, params: &FragmentPar
             big
         }
     };
-    let base = largest(&mut g, &clamped(p, axis, end, params.clamp_depth));
-    let other = largest(&mut g, &clamped(p, axis, end.other(), params.clamp_depth));
+    // With a `fixed` attribute the clamp says which particles it holds: the piece at an end is
+    // the fragments holding fixed particles in that half of the stalk; an end without any
+    // falls back to the fragments reaching the end region.
+    let held = |g: &mut UnionFind, end: End| -> std::collections::HashSet<usize> {
+        let fixed = fixed_near(p, axis, end);
+        if fixed.is_empty() {
+            largest(g, &clamped(p, axis, end, params.clamp_depth))
+        } else {
+            fixed.iter().map(|&i| g.find(i)).collect()
+        }
+    };
+    let base = held(&mut g, end);
+    let other = held(&mut g, end.other());
     let mut state = vec![0u8; n]; // 0 free, 1 retained, 2 other clamp, 3 loose
     for (i, s) in state.iter_mut().enumerate() {
         let r = g.find(i);
@@ -451,5 +489,37 @@ mod tests {
         let f = retained(&p, Axis::Z, End::Min, &FragmentParams::default());
         assert!(f.reaches_other_end);
         assert_eq!(f.indices.len(), 5);
+    }
+
+    #[test]
+    fn fixed_particles_pick_the_held_piece_over_a_chip_at_the_clamp() {
+        // Two halves of 10 spheres (gap after index 9) and a 5-sphere chip lying beside the
+        // lower end (x = 10, z = 0..8, touching nothing else): by the end-region rule the chip
+        // (5 of 25 particles ≥ 1 %) reaches the min end and joins the piece.
+        let mut p = column(20, 9);
+        for k in 0..5 {
+            p.ids.push(FileId(100 + k));
+            p.positions.push([10.0, 0.0, 2.0 * k as f64]);
+            p.radii.push(1.0);
+        }
+        let f = retained(&p, Axis::Z, End::Min, &FragmentParams::default());
+        assert_eq!(f.indices.len(), 15);
+        // The clamp holds the bottom two spheres and the top two: the piece is the lower half
+        // alone, and at the max end the upper half.
+        let mut fixed = vec![false; 25];
+        for i in [0, 1, 18, 19] {
+            fixed[i] = true;
+        }
+        p.fixed = Some(fixed);
+        let f = retained(&p, Axis::Z, End::Min, &FragmentParams::default());
+        assert_eq!(f.indices, (0..10).collect::<Vec<_>>());
+        let f = retained(&p, Axis::Z, End::Max, &FragmentParams::default());
+        assert_eq!(f.indices, (10..20).collect::<Vec<_>>());
+        // No fixed particle at the max end: that end falls back to the end-region rule.
+        p.fixed.as_mut().unwrap()[18] = false;
+        p.fixed.as_mut().unwrap()[19] = false;
+        let f = retained(&p, Axis::Z, End::Max, &FragmentParams::default());
+        assert_eq!(f.indices, (10..20).collect::<Vec<_>>());
+        assert_eq!(fixed_near(&p, Axis::Z, End::Max), Vec::<usize>::new());
     }
 }

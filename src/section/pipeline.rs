@@ -327,7 +327,7 @@ pub fn score(img: &DynamicImage, params: &Params, um_per_px: Option<f64>) -> Res
             coarse_factor: coarse.as_ref().map_or(1, |c| c.factor),
             stalk_width_px,
             um_per_px,
-            colours,
+            colours: &colours,
             defects: &defects,
             sigma_px: params.blur.sigma_px,
         },

@@ -11,6 +11,11 @@
 //!   segmentation by more than `plate_shift_de`, or from the plate a few dozen rows higher by
 //!   more than `plate_gradient_de` (a shadow or glare along the face):
 //!   `plate not uniform above the face`;
+//! * **shadow** — in most columns the band just below the edge has the plate's chromaticity
+//!   (linear-light r:g:b) but is darker, while the stalk at the crop's bottom has its own: the
+//!   edge found is a shadow's on the plate, not the face (a shadow scales the plate's light by
+//!   one factor in every channel, so it keeps the plate's chromaticity; tissue does not):
+//!   `the band under the edge is the plate in shadow`;
 //! * **jumps** — neighbouring valid columns whose heights differ by more than
 //!   max(`jump_min_px`, `jump_sigma` robust σ of the neighbour differences), not explained by an
 //!   H2 strand: `profile jumps`;
@@ -48,6 +53,13 @@ pub struct QcParams {
     /// (the refinement's windows, ≈ 40 px at σ = 5) before a row warns (default 3): a shadow
     /// or glare along the face changes the plate's colour near it.
     pub plate_gradient_de: f64,
+    /// Shadow check: a column's band below the edge counts as the plate in shadow when its
+    /// chromaticity distance from the plate above is below this fraction of the stalk's
+    /// (dimensionless, default 0.25) and it is darker than the plate.
+    pub shadow_chroma_frac: f64,
+    /// Share of the sampled columns that look like the plate in shadow above which a row warns
+    /// (dimensionless, default 0.5).
+    pub shadow_columns_frac: f64,
     /// Smallest neighbour step counted as a jump, px (default 3).
     pub jump_min_px: f64,
     /// A jump also exceeds this many robust σ of the neighbour differences (default 10).
@@ -80,6 +92,8 @@ impl Default for QcParams {
             fail_contrast_de: 2.0,
             plate_shift_de: 8.0,
             plate_gradient_de: 3.0,
+            shadow_chroma_frac: 0.25,
+            shadow_columns_frac: 0.5,
             jump_min_px: 3.0,
             jump_sigma: 10.0,
             edge_margin_px: 1,
@@ -113,6 +127,8 @@ impl QcParams {
         pos("min_face_sigmas", self.min_face_sigmas)?;
         if !(0.0..=1.0).contains(&self.fail_touch_frac)
             || !(0.0..=1.0).contains(&self.min_valid_frac)
+            || !(0.0..=1.0).contains(&self.shadow_chroma_frac)
+            || !(0.0..=1.0).contains(&self.shadow_columns_frac)
         {
             return Err(Error::param("qc", "fractions must lie in [0, 1]"));
         }
@@ -158,7 +174,7 @@ impl Qc {
 }
 
 /// Plate and tissue colours across the edge, sampled per column.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct EdgeColours {
     /// Median ΔE76 between the plate above and the tissue below the edge.
     pub contrast_de: Option<f64>,
@@ -166,6 +182,11 @@ pub struct EdgeColours {
     pub plate_shift_de: Option<f64>,
     /// Median ΔE76 between the plate just above the edge and the plate 2(a + m) rows higher.
     pub plate_gradient_de: Option<f64>,
+    /// Per sampled column where the stalk at the crop's bottom is chromatically distinct from
+    /// the plate: the chromaticity distance of the band below the edge from the plate above,
+    /// as a fraction of the stalk's, and the band's luminance over the plate's (linear light).
+    /// Empty for a gray image.
+    pub below_vs_plate: Vec<(f64, f64)>,
 }
 
 fn median(v: &mut [f64]) -> Option<f64> {
@@ -176,6 +197,25 @@ fn median(v: &mut [f64]) -> Option<f64> {
     Some(*v.select_nth_unstable_by(m, |a, b| a.total_cmp(b)).1)
 }
 
+/// Smallest chromaticity distance between the stalk and the plate for the shadow check to
+/// apply: below it tissue and a shadowed plate cannot be told apart by colour.
+const MIN_STALK_CHROMA: f64 = 0.01;
+
+/// Linear-light luminance sum and rg chromaticity of an sRGB (0–255) colour.
+fn chromaticity(c: [f32; 3]) -> (f64, [f64; 2]) {
+    let lin = |v: f32| {
+        let v = (v as f64 / 255.0).clamp(0.0, 1.0);
+        if v <= 0.04045 {
+            v / 12.92
+        } else {
+            ((v + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let l = [lin(c[0]), lin(c[1]), lin(c[2])];
+    let s = (l[0] + l[1] + l[2]).max(1e-9);
+    (s, [l[0] / s, l[1] / s])
+}
+
 fn de(a: [f32; 3], b: [f32; 3]) -> f64 {
     (((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)) as f64).sqrt()
 }
@@ -183,7 +223,9 @@ fn de(a: [f32; 3], b: [f32; 3]) -> f64 {
 /// Samples every 4th valid column of `profile` (from the crop `crop` of an image
 /// `image_height` rows tall): the mean colour of `planes` (blurred R, G, B — or one gray plane)
 /// over `m` rows ending `a` rows above the edge and over `m` rows starting `a` rows below it
-/// (`a = ⌈2.5σ⌉ + 1`, `m = max(3, ⌈σ⌉)`, the refinement's windows), compared in L\*a\*b\*.
+/// (`a = ⌈2.5σ⌉ + 1`, `m = max(3, ⌈σ⌉)`, the refinement's windows), compared in L\*a\*b\*;
+/// with three planes also the band below the edge against the crop's last `m` rows (the stalk)
+/// in linear-light chromaticity, for the shadow check.
 pub fn edge_colours(
     profile: &Profile,
     planes: &[&Plane],
@@ -197,6 +239,7 @@ pub fn edge_colours(
     let h = planes[0].height as isize;
     let lab = |c: [f32; 3]| srgb_to_lab(c[0], c[1], c[2]);
     let (mut con, mut shift, mut grad) = (Vec::new(), Vec::new(), Vec::new());
+    let mut below = Vec::new();
     for (x, (ht, ok)) in profile
         .heights_px
         .iter()
@@ -236,11 +279,23 @@ pub fn edge_colours(
         if let Some(bg) = bg_lab {
             shift.push(de(lb, bg));
         }
+        if planes.len() >= 3 && t + a + m + 1 < h - m {
+            if let Some(d) = mean(h - m, h) {
+                let ((yb, cb), (yf, cf), (_, cd)) =
+                    (chromaticity(b), chromaticity(f), chromaticity(d));
+                let dist = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]);
+                let stalk = dist(cd, cb);
+                if stalk > MIN_STALK_CHROMA {
+                    below.push((dist(cf, cb) / stalk, yf / yb));
+                }
+            }
+        }
     }
     EdgeColours {
         contrast_de: median(&mut con),
         plate_shift_de: median(&mut shift),
         plate_gradient_de: median(&mut grad),
+        below_vs_plate: below,
     }
 }
 
@@ -262,7 +317,7 @@ pub struct QcInput<'a> {
     /// Calibration, µm/px.
     pub um_per_px: Option<f64>,
     /// Colours across the edge.
-    pub colours: EdgeColours,
+    pub colours: &'a EdgeColours,
     /// Failure-mode calls (an H2 strand explains jumps).
     pub defects: &'a Defects,
     /// The Gaussian blur's σ, px.
@@ -314,6 +369,23 @@ pub fn check(i: &QcInput, p: &QcParams) -> Qc {
             i.colours.plate_shift_de.unwrap_or(0.0),
             i.colours.plate_gradient_de.unwrap_or(0.0)
         ));
+    }
+    // The band under the edge is the plate in shadow: the plate's chromaticity, darker. Needs
+    // a majority of the columns where the stalk has a colour of its own (at least 8 of them).
+    let sh = &i.colours.below_vs_plate;
+    if sh.len() >= 8 {
+        let k = sh
+            .iter()
+            .filter(|(c, y)| *c < p.shadow_chroma_frac && *y < 1.0)
+            .count();
+        if k as f64 > p.shadow_columns_frac * sh.len() as f64 {
+            let mut ys: Vec<f64> = sh.iter().map(|v| v.1).collect();
+            q.warnings.push(format!(
+                "the band under the edge is the plate in shadow ({:.0} % of the columns: the plate's colour at {:.0} % of its light), the face may lie lower",
+                100.0 * k as f64 / sh.len() as f64,
+                100.0 * median(&mut ys).unwrap_or(0.0)
+            ));
+        }
     }
     // Face touching the crop's top or bottom.
     let h = i.size.1 as f64;
@@ -417,7 +489,7 @@ fn fmt_mm(mm: f64) -> String {
 mod tests {
     use super::*;
 
-    fn input<'a>(p: &'a Profile, d: &'a Defects) -> QcInput<'a> {
+    fn input<'a>(p: &'a Profile, d: &'a Defects, c: &'a EdgeColours) -> QcInput<'a> {
         QcInput {
             profile: p,
             crop: CropBox {
@@ -431,11 +503,7 @@ mod tests {
             coarse_factor: 1,
             stalk_width_px: Some(300.0),
             um_per_px: Some(5.0),
-            colours: EdgeColours {
-                contrast_de: Some(40.0),
-                plate_shift_de: Some(1.0),
-                plate_gradient_de: Some(0.5),
-            },
+            colours: c,
             defects: d,
             sigma_px: 1.0,
         }
@@ -446,15 +514,23 @@ mod tests {
         // A smooth face at rows 60 ± 2 (heights 140 ± 2 in a 200-row image), 300 px × 5 µm =
         // 1.5 mm stalk: every check passes.
         let d = Defects::default();
+        let c = EdgeColours {
+            contrast_de: Some(40.0),
+            plate_shift_de: Some(1.0),
+            plate_gradient_de: Some(0.5),
+            // A stalk chromatically distinct from the plate, the band under the edge like the
+            // stalk (relative distance 1) and darker than the plate.
+            below_vs_plate: vec![(1.0, 0.7); 50],
+        };
         let hs: Vec<f64> = (0..200)
             .map(|i| 140.0 + 2.0 * (i as f64 / 20.0).sin())
             .collect();
         let p = Profile::from_heights(10, hs.clone(), Some(5.0));
-        let q = check(&input(&p, &d), &QcParams::default());
+        let q = check(&input(&p, &d, &c), &QcParams::default());
         assert!(q.is_ok(), "{q:?}");
         assert_eq!(q.label(), "ok");
         // Typed in mm: 300 px × 0.005 µm/px = 0.0015 mm.
-        let mut i = input(&p, &d);
+        let mut i = input(&p, &d, &c);
         i.um_per_px = Some(0.005);
         let q = check(&i, &QcParams::default());
         assert!(
@@ -465,19 +541,52 @@ mod tests {
         assert!(q.failure.is_none());
         // Low contrast warns, none fails.
         i.um_per_px = Some(5.0);
-        i.colours.contrast_de = Some(4.0);
+        let low = EdgeColours {
+            contrast_de: Some(4.0),
+            ..c.clone()
+        };
+        i.colours = &low;
         assert!(check(&i, &QcParams::default())
             .label()
             .contains("low contrast ΔE 4.0"));
-        i.colours.contrast_de = Some(1.0);
+        let none = EdgeColours {
+            contrast_de: Some(1.0),
+            ..c.clone()
+        };
+        i.colours = &none;
         assert!(check(&i, &QcParams::default()).failure.is_some());
+        // The band under the edge with the plate's chromaticity (5 % of the stalk's distance)
+        // at 70 % of its light in 30 of 50 columns: a shadow; in 20 of 50, not flagged.
+        let mut below = vec![(1.0, 0.7); 20];
+        below.extend(vec![(0.05, 0.7); 30]);
+        let shadow = EdgeColours {
+            below_vs_plate: below.clone(),
+            ..c.clone()
+        };
+        i.colours = &shadow;
+        let l = check(&i, &QcParams::default()).label();
+        assert!(l.contains("plate in shadow (60 % of the columns"), "{l}");
+        below.truncate(40); // 20 shadow-like columns of 40: not a majority
+        let half = EdgeColours {
+            below_vs_plate: below,
+            ..c.clone()
+        };
+        i.colours = &half;
+        assert!(check(&i, &QcParams::default()).is_ok());
+        // Lighter than the plate (a glow band on a pale plate) is not a shadow.
+        let glow = EdgeColours {
+            below_vs_plate: vec![(0.05, 1.2); 50],
+            ..c.clone()
+        };
+        i.colours = &glow;
+        assert!(check(&i, &QcParams::default()).is_ok());
         // A 10 px step half-way: a jump.
         let mut hs2 = hs.clone();
         for h in &mut hs2[100..] {
             *h -= 10.0;
         }
         let p2 = Profile::from_heights(10, hs2, Some(5.0));
-        let q = check(&input(&p2, &d), &QcParams::default());
+        let q = check(&input(&p2, &d, &c), &QcParams::default());
         assert!(
             q.label().contains("profile jumps (1 steps"),
             "{}",
@@ -485,7 +594,7 @@ mod tests {
         );
         // Face at the crop's top row (row 20 = height 180) in every column: fails.
         let p3 = Profile::from_heights(10, vec![180.0; 200], Some(5.0));
-        let q = check(&input(&p3, &d), &QcParams::default());
+        let q = check(&input(&p3, &d, &c), &QcParams::default());
         assert!(
             q.failure
                 .as_deref()

@@ -502,7 +502,7 @@ fn cutface_stages(files: &[PathBuf]) -> CfStages {
                     coarse_factor: c.factor,
                     stalk_width_px: Some(((c.extent.1 - c.extent.0) * c.factor) as f64),
                     um_per_px: None,
-                    colours,
+                    colours: &colours,
                     defects: &dfx,
                     sigma_px: p.blur.sigma_px,
                 },

@@ -49,6 +49,7 @@ pub fn render_particles(sys: &System, stalk: &StalkGeometry) -> render::Particle
         radii: keep.iter().map(|&i| p.radius[i]).collect(),
         types: Some(keep.iter().map(|&i| p.material[i] as i64 + 1).collect()),
         velocities: Some(keep.iter().map(|&i| p.vel[i].to_array()).collect()),
+        fixed: None,
         bonds: Some(bonds),
         timestep: Some(sys.steps),
         time_s: Some(sys.time_s),

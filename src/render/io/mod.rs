@@ -55,6 +55,10 @@ pub struct ParticleSnapshot {
     pub types: Option<Vec<i64>>,
     /// Velocities, when the file has them.
     pub velocities: Option<Vec<[f64; 3]>>,
+    /// Whether each particle is held fixed (clamped), when the file says (a Yade
+    /// `export.textExt` `fixed` attribute): the retained piece at an end is then the fragment
+    /// holding the fixed particles there.
+    pub fixed: Option<Vec<bool>>,
     /// Bonds, when the file (or a bonds file) has them.
     pub bonds: Option<Vec<Bond>>,
     /// The snapshot's time step (LAMMPS `ITEM: TIMESTEP`; the 0-based time index of an EDEM
@@ -103,6 +107,10 @@ impl ParticleSnapshot {
                 .velocities
                 .as_ref()
                 .map(|v| keep.iter().map(|&i| v[i]).collect()),
+            fixed: self
+                .fixed
+                .as_ref()
+                .map(|f| keep.iter().map(|&i| f[i]).collect()),
             ids,
             bonds,
             timestep: self.timestep,

@@ -51,6 +51,23 @@ pub(crate) fn i64_at(path: &Path, line: usize, col: &str, tok: &str) -> Result<i
     }
 }
 
+/// A flag: `0`/`1` (also `0.0`/`1.0`), `true`/`false`, `True`/`False`.
+pub(crate) fn bool_at(path: &Path, line: usize, col: &str, tok: &str) -> Result<bool> {
+    match tok {
+        "1" | "true" | "True" | "TRUE" => return Ok(true),
+        "0" | "false" | "False" | "FALSE" => return Ok(false),
+        _ => {}
+    }
+    match tok.parse::<f64>() {
+        Ok(v) if v == 0.0 || v == 1.0 => Ok(v == 1.0),
+        _ => Err(Error::parse(
+            path,
+            Some(line),
+            format!("column `{col}`: `{tok}` is not a flag (0, 1, true or false)"),
+        )),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -67,5 +84,13 @@ mod tests {
         assert_eq!(id_at(p, 1, "id", "7.0").unwrap(), 7);
         assert!(id_at(p, 1, "id", "-1").is_err());
         assert_eq!(i64_at(p, 1, "type", "-2").unwrap(), -2);
+        assert!(bool_at(p, 1, "fixed", "1").unwrap());
+        assert!(bool_at(p, 1, "fixed", "True").unwrap());
+        assert!(!bool_at(p, 1, "fixed", "0.0").unwrap());
+        let e = bool_at(p, 5, "fixed", "2").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "f.txt:5: column `fixed`: `2` is not a flag (0, 1, true or false)"
+        );
     }
 }

@@ -1,10 +1,11 @@
 //! Yade `export.text` / `export.textExt`: a `#format x_y_z_r[_matId|_attrs]` first line,
 //! optional `# ` comment lines, then one tab-separated line per sphere in body order (6
 //! significant digits). Yade writes no ids: a sphere's id is its 0-based line index, unless an
-//! `_attrs` file's comment line names the columns and one is `id`. `matId` becomes the type.
+//! `_attrs` file's comment line names the columns and one is `id`. `matId` becomes the type; a
+//! `fixed` (or `clamped`) attribute, 0/1 or true/false, marks the particles a clamp holds.
 //! Yade has no unit system: lengths are in the units of the script (`--length-unit`).
 
-use super::text::{f64_at, i64_at, id_at};
+use super::text::{bool_at, f64_at, i64_at, id_at};
 use super::units::UnitSource;
 use super::{FileId, ParticleSnapshot, RawSnapshot};
 use crate::error::{Error, Result};
@@ -50,6 +51,7 @@ pub(crate) fn parse(path: &Path, text: &str) -> Result<RawSnapshot> {
     let mut p = ParticleSnapshot::default();
     let mut types = Vec::new();
     let mut vels = Vec::new();
+    let mut fixed = Vec::new();
     let mut ids_from_col = Vec::new();
     let mut cols: Option<Vec<String>> = None;
     for (i, line) in lines {
@@ -109,6 +111,9 @@ pub(crate) fn parse(path: &Path, text: &str) -> Result<RawSnapshot> {
         if let Some(j) = col("matId").or_else(|| col("type")) {
             types.push(i64_at(path, ln, &cols[j], t[j])?);
         }
+        if let Some(j) = col("fixed").or_else(|| col("clamped")) {
+            fixed.push(bool_at(path, ln, &cols[j], t[j])?);
+        }
         if let (Some(a), Some(b), Some(c)) = (col("vx"), col("vy"), col("vz")) {
             vels.push([
                 f64_at(path, ln, "vx", t[a])?,
@@ -128,6 +133,9 @@ pub(crate) fn parse(path: &Path, text: &str) -> Result<RawSnapshot> {
     }
     if vels.len() == n && n > 0 {
         p.velocities = Some(vels);
+    }
+    if fixed.len() == n && n > 0 {
+        p.fixed = Some(fixed);
     }
     Ok(RawSnapshot {
         particles: p,
