@@ -781,3 +781,163 @@ fn clean_sections_are_qc_ok() {
         assert!(sc.qc.contrast_de.unwrap() > 10.0);
     }
 }
+
+/// Section `i` of the issue's edge cases (`synth --family issue`, seed 13, JPEG q90), scored
+/// with the true crop box (as the issue's figures were: the generator's evaluation columns,
+/// from 48 px above the face's highest point to 64 px below its lowest) or the automatic crop.
+/// Returns the condition, the section and (relative error against the truth over the measured
+/// columns, the score) or the error message.
+fn issue_one(
+    i: usize,
+    truth_crop: bool,
+) -> (
+    synth::Condition,
+    synth::Section,
+    Result<(f64, section::SectionScore), String>,
+) {
+    let (sp, d) = synth::issue_params(&SynthParams::default(), 13, i);
+    let s = synth::generate(&sp, 13, i);
+    let bytes = synth::encode(&s.image, synth::Format::Jpeg, 90, sp.um_per_px).unwrap();
+    let img = image::load_from_memory(&bytes).unwrap();
+    let mut p = Params::default();
+    if truth_crop {
+        let (x0, x1) = s.truth.eval_x;
+        let rows: Vec<f64> = s.truth.top_rows[x0 as usize..x1 as usize]
+            .iter()
+            .flatten()
+            .copied()
+            .collect();
+        let top = rows.iter().cloned().fold(f64::INFINITY, f64::min);
+        let bot = rows.iter().cloned().fold(0.0, f64::max);
+        p.crop = section::CropMode::Fixed(section::CropBox {
+            x0,
+            y0: (top - 48.0).max(0.0) as u32,
+            x1,
+            y1: ((bot + 64.0) as u32).min(sp.height),
+        });
+    }
+    let r = section::score(&img, &p, Some(sp.um_per_px))
+        .map(|sc| {
+            let t = s
+                .truth
+                .ra_c_over(sc.crop.x0 as usize, sc.crop.x1 as usize)
+                .expect("crop inside the stalk");
+            ((sc.roughness.ra_c_px - t) / t, sc)
+        })
+        .map_err(|e| e.to_string());
+    (d.condition, s, r)
+}
+
+/// The issue's bar on one edge case: within 5 % of the truth, or flagged, or failed.
+fn within_or_flagged(what: &str, r: &Result<(f64, section::SectionScore), String>) {
+    if let Ok((err, sc)) = r {
+        assert!(
+            err.abs() <= 0.05 || !sc.qc.is_ok(),
+            "{what}: {:+.1} % with qc ok",
+            100.0 * err
+        );
+    }
+}
+
+/// Issue 13's edge case "strong illumination gradient plus vignetting (brightness ramps by up to
+/// 80 % across the frame, vignetting 0.5)", reported +390 % with `status = ok`: on generated
+/// sections with exactly that light (the optics family: irradiance falling by 80 % along a
+/// random direction times a vignetting fall-off to 0.5 at the corners), dark and light plates,
+/// the true crop box given. The flat-field correction is fitted and applied, and each section
+/// is within 5 % with `qc = ok` (`CUTFACE_ROBUST_FAMILY=issue` in the robustness bench: 20 of
+/// 20 over five seeds).
+#[test]
+fn issue_edge_case_ramp_of_80_percent_with_vignetting() {
+    use rayon::prelude::*;
+    [0usize, 3, 6, 9].into_par_iter().for_each(|i| {
+        let (c, _, r) = issue_one(i, true);
+        assert_eq!(c, synth::Condition::IssueRamp);
+        let (err, sc) = r.unwrap_or_else(|e| panic!("#{i}: {e}"));
+        assert!(
+            sc.flat_field_ramp.is_some(),
+            "#{i}: no flat-field correction"
+        );
+        assert!(
+            err.abs() <= 0.05 && sc.qc.is_ok(),
+            "#{i}: {:+.1} %, qc {}",
+            100.0 * err,
+            sc.qc.label()
+        );
+    });
+}
+
+/// Issue 13's edge case "a stalk barely distinguishable from a light plate (the tissue is pale
+/// and the plate near-white)", reported +683 % with `status = ok`: pale low-chroma tissue on a
+/// near-white plate 4–9 ΔE76 from it, the true crop box given. Each section is within 5 % of its
+/// truth or flagged (`low contrast ΔE x` below ΔE 6); none is more than 5 % off with `qc = ok`.
+#[test]
+fn issue_edge_case_pale_tissue_on_a_near_white_plate() {
+    use rayon::prelude::*;
+    [1usize, 4, 7, 10].into_par_iter().for_each(|i| {
+        let (c, _, r) = issue_one(i, true);
+        assert_eq!(c, synth::Condition::IssuePale);
+        within_or_flagged(&format!("#{i}"), &r);
+        if let Ok((_, sc)) = &r {
+            let de = sc.qc.contrast_de.expect("contrast measured");
+            assert!(de < 12.0, "#{i}: ΔE {de:.1} is not a low-contrast plate");
+            if de < 6.0 {
+                assert!(sc.qc.label().contains("low contrast"), "{}", sc.qc.label());
+            }
+        }
+    });
+}
+
+/// Issue 13's edge case "a 200×150 px image", reported +113 % with `status = ok`: the same
+/// field of view at 40 µm/px, the true crop box given. The σ = 5 px blur removes much of the
+/// roughness of a face ~100 px wide, so the row must be scored with the `small image` flag (or
+/// refused), never `qc = ok` off by more than 5 %.
+#[test]
+fn issue_edge_case_a_200_by_150_px_image() {
+    for i in [2usize, 5] {
+        let (c, s, r) = issue_one(i, true);
+        assert_eq!(c, synth::Condition::IssueSmall);
+        assert_eq!((s.truth.width, s.truth.height), (200, 150));
+        within_or_flagged(&format!("#{i}"), &r);
+        if let Ok((_, sc)) = &r {
+            assert!(sc.qc.label().contains("small image"), "{}", sc.qc.label());
+        }
+    }
+}
+
+/// Issue 13's edge case "with the automatic crop the low-contrast section's crop box lies
+/// entirely on the plate (Ra_c 179 px against 3.0, tilt 39°)": the pale-tissue sections with the
+/// automatic crop. Each is refused (`no stalk found`), failed by a check, or scored with a crop
+/// that holds the true face in at least 90 % of its columns — and then within 5 % or flagged.
+#[test]
+fn issue_edge_case_automatic_crop_on_a_low_contrast_section() {
+    use rayon::prelude::*;
+    let scored: usize = [1usize, 4, 7, 10]
+        .into_par_iter()
+        .map(|i| {
+            let (c, s, r) = issue_one(i, false);
+            assert_eq!(c, synth::Condition::IssuePale);
+            let Ok((_, sc)) = &r else { return 0 };
+            if sc.qc.failure.is_some() {
+                return 0;
+            }
+            let cols = &s.truth.top_rows[sc.crop.x0 as usize..sc.crop.x1 as usize];
+            let inside = cols
+                .iter()
+                .flatten()
+                .filter(|r| **r >= sc.crop.y0 as f64 && **r < sc.crop.y1 as f64)
+                .count();
+            assert!(
+                inside as f64 >= 0.9 * cols.len() as f64,
+                "#{i}: the crop {:?} holds the face in {inside} of {} columns (qc {})",
+                sc.crop,
+                cols.len(),
+                sc.qc.label()
+            );
+            assert!(sc.roughness.ra_c_px < 20.0 && sc.roughness.tilt_deg.abs() < 10.0);
+            within_or_flagged(&format!("#{i}"), &r);
+            1
+        })
+        .sum();
+    // Seed 13: sections 4 and 10 are scored (ΔE 6.5 and 5.7), 1 and 7 refused (ΔE 4.5).
+    assert!(scored >= 2, "only {scored} of 4 scored");
+}

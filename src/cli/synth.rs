@@ -71,7 +71,9 @@ pub struct SynthArgs {
     /// Appearance family: `plain` (the default generator) or `broad` (the physical optics
     /// family over ten conditions — even, ramp, low-contrast, glow, specular, shadow, defocus,
     /// small, near-top, mixed — on dark and light plates in two groups A and B; see
-    /// docs/scoring-qc.md). With `broad`, --ra-px, --plate, --rotate-deg, --dust and
+    /// docs/scoring-qc.md), or `issue` (the same optics family on issue 13's three edge cases
+    /// in turn: an 80 % ramp with vignetting 0.5, pale tissue on a near-white plate, a 200×150 px
+    /// image). With `broad` and `issue`, --ra-px, --plate, --rotate-deg, --dust and
     /// --scale-bar are drawn per section.
     #[arg(long, default_value = "plain")]
     family: String,
@@ -126,7 +128,8 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
     let broad = match a.family.as_str() {
         "plain" => false,
         "broad" => true,
-        other => anyhow::bail!("--family: `{other}` is not one of plain, broad"),
+        "issue" => true,
+        other => anyhow::bail!("--family: `{other}` is not one of plain, broad, issue"),
     };
     let digits = (a.n.max(1) as f64).log10().floor() as usize + 1;
     let digits = digits.max(3);
@@ -145,7 +148,11 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
         .into_par_iter()
         .map(|i| {
             let (sp, drawn) = if broad {
-                let (sp, d) = synth::broad_params(&p, a.seed, i);
+                let (sp, d) = if a.family == "issue" {
+                    synth::issue_params(&p, a.seed, i)
+                } else {
+                    synth::broad_params(&p, a.seed, i)
+                };
                 (sp, Some(d))
             } else {
                 (p.clone(), None)

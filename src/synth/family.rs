@@ -40,7 +40,21 @@ pub enum Condition {
     NearTop,
     /// Moderate amounts of all of the above at once (full-size).
     Mixed,
+    /// The issue's edge case: the light falls by 80 % across the frame, vignetting 0.5
+    /// (`synth --family issue`, not part of the broad set).
+    IssueRamp,
+    /// The issue's edge case: pale, low-chroma tissue on a near-white plate.
+    IssuePale,
+    /// The issue's edge case: a 200×150 px image of the same field of view (40 µm/px).
+    IssueSmall,
 }
+
+/// The issue's three generated edge cases (`synth --family issue`), in set order.
+pub const ISSUE_CASES: [Condition; 3] = [
+    Condition::IssueRamp,
+    Condition::IssuePale,
+    Condition::IssueSmall,
+];
 
 /// Every condition, in set order.
 pub const CONDITIONS: [Condition; 10] = [
@@ -70,6 +84,9 @@ impl Condition {
             Condition::Small => "small",
             Condition::NearTop => "near-top",
             Condition::Mixed => "mixed",
+            Condition::IssueRamp => "issue-ramp",
+            Condition::IssuePale => "issue-pale",
+            Condition::IssueSmall => "issue-small",
         }
     }
 }
@@ -92,10 +109,32 @@ pub const GROUP_RA_UM: [(&str, f64); 2] = [("A", 30.15), ("B", 13.9)];
 /// The generator parameters of section `index` of a broad set with `seed` (`base` gives the
 /// full-size image, calibration and the options not drawn here).
 pub fn broad_params(base: &SynthParams, seed: u64, index: usize) -> (SynthParams, Drawn) {
-    let mut rng = ChaCha8Rng::seed_from_u64(section_seed(seed ^ 0xB40A_D0F7_11E5, index));
+    let rng = ChaCha8Rng::seed_from_u64(section_seed(seed ^ 0xB40A_D0F7_11E5, index));
     let condition = CONDITIONS[index % CONDITIONS.len()];
     let light = (index / CONDITIONS.len()) % 2 == 1;
-    let (group, ra_um) = GROUP_RA_UM[(index / (2 * CONDITIONS.len())) % 2];
+    let group = GROUP_RA_UM[(index / (2 * CONDITIONS.len())) % 2];
+    draw(base, condition, light, group, rng)
+}
+
+/// The generator parameters of section `index` of the issue's edge cases (`synth --family
+/// issue`): case `ISSUE_CASES[index % 3]`, a dark plate for even `⌊index / 3⌋` and light for
+/// odd (the pale case is always on a near-white plate), group A for even `⌊index / 6⌋` and B
+/// for odd; the other draws (rotation, dust, scale bar, colours, noise) as in the broad set.
+pub fn issue_params(base: &SynthParams, seed: u64, index: usize) -> (SynthParams, Drawn) {
+    let rng = ChaCha8Rng::seed_from_u64(section_seed(seed ^ 0x155E_0013_ED6E, index));
+    let condition = ISSUE_CASES[index % ISSUE_CASES.len()];
+    let light = (index / ISSUE_CASES.len()) % 2 == 1;
+    let group = GROUP_RA_UM[(index / (2 * ISSUE_CASES.len())) % 2];
+    draw(base, condition, light, group, rng)
+}
+
+fn draw(
+    base: &SynthParams,
+    condition: Condition,
+    light: bool,
+    (group, ra_um): (&'static str, f64),
+    mut rng: ChaCha8Rng,
+) -> (SynthParams, Drawn) {
     let mut p = base.clone();
     p.rotation_deg = 2.0;
     p.dust = rng.gen_range(2..8);
@@ -180,6 +219,28 @@ pub fn broad_params(base: &SynthParams, seed: u64, index: usize) -> (SynthParams
             o.shadow_offset_px = shadow_dir(&mut rng);
             o.shadow_soft_px = rng.gen_range(5.0..15.0);
             o.defocus_px = rng.gen_range(1.0..2.0);
+        }
+        Condition::IssueRamp => {
+            o.ramp = 0.8;
+            o.vignetting = 0.5;
+        }
+        Condition::IssuePale => {
+            // Pale, low-chroma tissue (a little yellow) and a near-white, neutral plate a few
+            // levels lighter: ΔE76 about 4–9.
+            let v = rng.gen_range(228.0..240.0f32);
+            o.tissue_rgb = [v - 3.0, v, v - rng.gen_range(5.0..10.0)];
+            let w = (v + rng.gen_range(5.0..10.0f32)).min(250.0);
+            o.plate_rgb = [w, w, w + rng.gen_range(0.0..2.0)];
+        }
+        Condition::IssueSmall => {
+            let f = base.width as f64 / 200.0;
+            p.width = 200;
+            p.height = 150;
+            p.um_per_px = base.um_per_px * f;
+            p.min_wavelength_px = (base.min_wavelength_px / f).max(10.0);
+            p.corner_radius_px = (base.corner_radius_px.0 / f, base.corner_radius_px.1 / f);
+            p.dust = 0;
+            o.defocus_px = rng.gen_range(0.3..0.8);
         }
     }
     p.ra_px = ra_um / p.um_per_px;

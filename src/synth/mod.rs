@@ -9,7 +9,7 @@ pub mod optics;
 pub mod write;
 
 pub use appearance::{render, Appearance, Coverage, Mark, Plate};
-pub use family::{broad_params, Condition, CONDITIONS};
+pub use family::{broad_params, issue_params, Condition, CONDITIONS, ISSUE_CASES};
 pub use generate::{generate, DefectPlan, PlateChoice, Section, SynthParams, TrueDefects, Truth};
 pub use optics::Optics;
 pub use write::{encode, write_section, Format};

@@ -9,13 +9,21 @@
 //! seed, default 40 = every condition × plate × group once; `CUTFACE_ROBUST_CROP=truth` gives
 //! the scorer the true evaluation columns instead of the automatic crop;
 //! `CUTFACE_ROBUST_STAGES=off` turns the flat-field, band-threshold and hysteresis stages off,
-//! to measure what they add; `CUTFACE_ROBUST_LIST=1` lists every section).
+//! to measure what they add; `CUTFACE_ROBUST_FAMILY=issue` scores the issue's three generated
+//! edge cases (`synth --family issue`: 80 % ramp with vignetting 0.5, pale tissue on a
+//! near-white plate, 200×150 px) instead of the broad set, default 12 sections per seed;
+//! `CUTFACE_ROBUST_LIST=1` lists every section).
+//!
+//! Besides the flags it reports per condition the median and the worst error of every scored
+//! row whatever its flag (how wrong the numbers are), and the rows whose crop misses the true
+//! face (more than half of the crop's columns have the true face outside the crop's rows: the
+//! crop lies on the plate or inside the stalk).
 
 #[path = "common.rs"]
 mod common;
 
 use cutface::section::{self, CropBox, CropMode, Params};
-use cutface::synth::{self, SynthParams, CONDITIONS};
+use cutface::synth::{self, SynthParams, CONDITIONS, ISSUE_CASES};
 use rayon::prelude::*;
 
 struct Row {
@@ -24,6 +32,7 @@ struct Row {
     light: bool,
     failed: Option<String>,
     qc: String,
+    crop_misses: bool,
     err: f64,
     measured: f64,
     truth: f64,
@@ -35,7 +44,8 @@ fn main() {
         .split(',')
         .filter_map(|s| s.trim().parse().ok())
         .collect();
-    let n: usize = common::env_or("CUTFACE_ROBUST_N", 40);
+    let issue = std::env::var("CUTFACE_ROBUST_FAMILY").as_deref() == Ok("issue");
+    let n: usize = common::env_or("CUTFACE_ROBUST_N", if issue { 12 } else { 40 });
     let truth_crop = std::env::var("CUTFACE_ROBUST_CROP").as_deref() == Ok("truth");
     let stages_off = std::env::var("CUTFACE_ROBUST_STAGES").as_deref() == Ok("off");
     let t0 = std::time::Instant::now();
@@ -46,7 +56,11 @@ fn main() {
     let rows: Vec<Row> = jobs
         .par_iter()
         .map(|&(seed, i)| {
-            let (sp, d) = synth::broad_params(&SynthParams::default(), seed, i);
+            let (sp, d) = if issue {
+                synth::issue_params(&SynthParams::default(), seed, i)
+            } else {
+                synth::broad_params(&SynthParams::default(), seed, i)
+            };
             let s = synth::generate(&sp, seed, i);
             let q = 85 + (synth::generate::section_seed(seed, i) % 11) as u8;
             let bytes = synth::encode(&s.image, synth::Format::Jpeg, q, sp.um_per_px).unwrap();
@@ -73,11 +87,12 @@ fn main() {
                     y1: ((bot + 64.0) as u32).min(sp.height),
                 });
             }
-            let (failed, qc, err, measured, truth) =
+            let (failed, qc, crop_misses, err, measured, truth) =
                 match section::score(&img, &p, Some(sp.um_per_px)) {
                     Err(e) => (
                         Some(e.to_string()),
                         String::new(),
+                        false,
                         f64::NAN,
                         f64::NAN,
                         f64::NAN,
@@ -88,9 +103,17 @@ fn main() {
                             .ra_c_over(sc.crop.x0 as usize, sc.crop.x1 as usize)
                             .unwrap_or(f64::NAN);
                         let m = sc.roughness.ra_c_px;
+                        let cols = &s.truth.top_rows[sc.crop.x0 as usize..sc.crop.x1 as usize];
+                        let outside = cols
+                            .iter()
+                            .filter(|r| {
+                                r.is_none_or(|r| r < sc.crop.y0 as f64 || r >= sc.crop.y1 as f64)
+                            })
+                            .count();
                         (
                             sc.qc.failure.clone(),
                             sc.qc.label(),
+                            2 * outside > cols.len(),
                             (m - t) / t,
                             m * sp.um_per_px,
                             t * sp.um_per_px,
@@ -103,6 +126,7 @@ fn main() {
                 light: sp.plate == synth::PlateChoice::Light,
                 failed,
                 qc,
+                crop_misses,
                 err,
                 measured,
                 truth,
@@ -111,7 +135,7 @@ fn main() {
         .collect();
     let secs = t0.elapsed().as_secs_f64();
     println!(
-        "robustness: {} sections (seeds {:?}, {} per seed), JPEG q85–95, {} crop, {}, {:.0} s",
+        "{} sections (seeds {:?}, {} per seed), JPEG q85–95, {} crop, {}, {:.0} s",
         rows.len(),
         seeds,
         n,
@@ -124,7 +148,7 @@ fn main() {
         secs
     );
     println!(
-        "{:<13} {:>4} {:>6} {:>7} {:>9} {:>11} {:>12} {:>13}",
+        "{:<13} {:>4} {:>6} {:>7} {:>9} {:>11} {:>12} {:>13} {:>8} {:>9} {:>6}",
         "condition",
         "n",
         "failed",
@@ -132,11 +156,18 @@ fn main() {
         "within5%",
         "ok-within5%",
         "worst ok err",
-        "ok & >10% off"
+        "ok & >10% off",
+        "med err",
+        "worst err",
+        "crop×"
     );
     let mut all_bad = 0;
     let mut all_unflagged_out = 0;
-    let names: Vec<&str> = CONDITIONS.iter().map(|c| c.name()).collect();
+    let names: Vec<&str> = if issue {
+        ISSUE_CASES.iter().map(|c| c.name()).collect()
+    } else {
+        CONDITIONS.iter().map(|c| c.name()).collect()
+    };
     for name in names.iter().copied().chain(std::iter::once("all")) {
         let sel: Vec<&Row> = rows
             .iter()
@@ -157,12 +188,21 @@ fn main() {
             .iter()
             .filter(|r| r.err.is_nan() || r.err.abs() > 0.05)
             .count();
+        let mut errs: Vec<f64> = scored
+            .iter()
+            .map(|r| r.err)
+            .filter(|e| e.is_finite())
+            .collect();
+        errs.sort_by(|a, b| a.abs().total_cmp(&b.abs()));
+        let med = errs.get(errs.len() / 2).copied().unwrap_or(f64::NAN);
+        let worst_any = errs.last().copied().unwrap_or(f64::NAN);
+        let misses = scored.iter().filter(|r| r.crop_misses).count();
         if name != "all" {
             all_bad += bad;
             all_unflagged_out += unflagged_out;
         }
         println!(
-            "{:<13} {:>4} {:>6} {:>7} {:>9} {:>11} {:>11.1}% {:>13}",
+            "{:<13} {:>4} {:>6} {:>7} {:>9} {:>11} {:>11.1}% {:>13} {:>+7.1}% {:>+8.1}% {:>6}",
             name,
             sel.len(),
             failed,
@@ -170,7 +210,10 @@ fn main() {
             within,
             format!("{ok_within}/{}", ok.len()),
             100.0 * worst,
-            bad
+            bad,
+            100.0 * med,
+            100.0 * worst_any,
+            misses
         );
     }
     println!(
@@ -203,13 +246,18 @@ fn main() {
     if std::env::var("CUTFACE_ROBUST_LIST").is_ok() {
         for (r, (seed, i)) in rows.iter().zip(&jobs) {
             println!(
-                "{seed} {i:3} {:<12} {} {} err {:+7.2}% m {:.2}um t {:.2}um {} {}",
+                "{seed} {i:3} {:<12} {} {} err {:+7.2}% m {:.2}um t {:.2}um{} {} {}",
                 r.condition,
                 r.group,
                 if r.light { "light" } else { "dark " },
                 100.0 * r.err,
                 r.measured,
                 r.truth,
+                if r.crop_misses {
+                    " crop misses the face"
+                } else {
+                    ""
+                },
                 r.failed.as_deref().unwrap_or(""),
                 r.qc
             );

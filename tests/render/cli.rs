@@ -629,3 +629,129 @@ fn sheared_yade_stalk_with_a_plain_bond_table_scores_both_halves() {
         }
     }
 }
+
+/// Writes `s` as a Yade `export.textExt` file with `id` (1000 + row) and, when given, a
+/// `fixed` attribute.
+fn write_yade(path: &Path, s: &[Sphere], fixed: Option<&[bool]>) {
+    use std::fmt::Write as _;
+    let mut t = String::from("#format x_y_z_r_attrs\n# x y z r id");
+    t.push_str(if fixed.is_some() { " fixed\n" } else { "\n" });
+    for (i, p) in s.iter().enumerate() {
+        let _ = write!(
+            t,
+            "{:.9e}\t{:.9e}\t{:.9e}\t{:.9e}\t{}",
+            p.c[0],
+            p.c[1],
+            p.c[2],
+            p.r,
+            1000 + i
+        );
+        match fixed {
+            Some(f) => {
+                let _ = writeln!(t, "\t{}", f[i] as u8);
+            }
+            None => t.push('\n'),
+        }
+    }
+    std::fs::write(path, t).unwrap();
+}
+
+/// Yade's `fixed` attribute decides the held piece. A sheared stalk (9 mm, two halves across a
+/// tilted cut) with a 60-sphere chip lying beside its lower end — a slab of the stalk's own
+/// lattice moved 2.6 mm sideways, bonded within itself, fixed nowhere. The chip is more than
+/// `min_piece_frac` = 1 % of the snapshot and reaches the min end region, so without the
+/// attribute the end-region rule counts it into the min piece (lower half + 60); with the
+/// clamps' particles marked fixed (the 0.3 mm at each end of the two halves) the min piece is
+/// exactly the lower half and the max piece exactly the upper half.
+#[test]
+fn yade_fixed_attribute_picks_the_held_piece_over_a_chip_at_the_clamp() {
+    use std::fmt::Write as _;
+    let d = tempfile::tempdir().unwrap();
+    let cyl = stalk::packed_cylinder(1.0e-3, 9e-3, 0.12e-3, 0.0, 0.02, 7);
+    let lower: Vec<Sphere> = stalk::cut(&cyl, |x, _| 4.3e-3 + 0.15 * x);
+    let upper: Vec<Sphere> = cyl
+        .iter()
+        .filter(|p| p.c[2] > 4.7e-3 + 0.15 * p.c[0])
+        .copied()
+        .collect();
+    let chip: Vec<Sphere> = cyl
+        .iter()
+        .filter(|p| p.c[2] < 0.7e-3 && p.c[0] > 0.0)
+        .take(60)
+        .map(|p| Sphere {
+            c: [p.c[0] + 2.6e-3, p.c[1], p.c[2]],
+            r: p.r,
+        })
+        .collect();
+    assert_eq!(chip.len(), 60);
+    let mut all: Vec<Sphere> = Vec::new();
+    let mut group: Vec<u8> = Vec::new(); // 0 lower, 1 upper, 2 chip
+    for (g, set) in [(0u8, &lower), (1, &upper), (2, &chip)] {
+        all.extend(set.iter().copied());
+        group.extend(std::iter::repeat_n(g, set.len()));
+    }
+    assert!(
+        60 * 100 > all.len(),
+        "the chip is ≥ 1 %: {} spheres",
+        all.len()
+    );
+    let fixed: Vec<bool> = all
+        .iter()
+        .zip(&group)
+        .map(|(p, g)| *g < 2 && (p.c[2] < 0.3e-3 || p.c[2] > 8.7e-3))
+        .collect();
+    let mut b = String::from("# intact bonds\n");
+    for (i, j) in stalk::touching(&all, 0.1) {
+        if group[i] == group[j] {
+            let _ = writeln!(b, "{} {}", 1000 + i, 1000 + j);
+        }
+    }
+    std::fs::write(d.path().join("bonds.txt"), b).unwrap();
+    for with_fixed in [true, false] {
+        write_yade(
+            &d.path().join("sheared.txt"),
+            &all,
+            with_fixed.then_some(&fixed[..]),
+        );
+        let (o, t) = run(
+            d.path(),
+            &[
+                "render",
+                "sheared.txt",
+                "--base",
+                "both",
+                "--axis",
+                "z",
+                "--bonds",
+                "bonds.txt",
+                "--out",
+                "scores.csv",
+                "--appearance",
+                "plain",
+            ],
+        );
+        assert!(o.status.success(), "fixed {with_fixed}: {}", util::text(&o));
+        let t = t.unwrap();
+        assert_eq!(t.rows.len(), 2);
+        let min_want = if with_fixed {
+            lower.len()
+        } else {
+            lower.len() + chip.len()
+        };
+        assert_eq!(
+            t.get(0, "particles"),
+            Some(min_want.to_string().as_str()),
+            "fixed {with_fixed}: {:?}",
+            t.rows[0]
+        );
+        assert_eq!(
+            t.get(1, "particles"),
+            Some(upper.len().to_string().as_str())
+        );
+        if with_fixed {
+            for r in 0..2 {
+                assert_eq!(t.get(r, "status"), Some("ok"), "{:?}", t.rows[r]);
+            }
+        }
+    }
+}
