@@ -172,7 +172,8 @@ fn cutface_args(dir: &Path, out: &Path, threads: usize) -> Vec<OsString> {
     a.push(dir.into());
     a.extend(os(&["--crop", "auto", "--quiet", "--out"]));
     a.push(out.into());
-    a.extend(os(&["--threads", &threads.to_string()]));
+    // Every round rewrites the same table (the overwrite guard wants --force).
+    a.extend(os(&["--threads", &threads.to_string(), "--force"]));
     a
 }
 
