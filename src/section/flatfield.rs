@@ -158,9 +158,13 @@ fn median(v: &mut [f64]) -> f64 {
     *v.select_nth_unstable_by(m, |a, b| a.total_cmp(b)).1
 }
 
+/// Largest number of plate pixels the fit samples (a regular sub-grid of the coarse image).
+const MAX_FIT_POINTS: usize = 16_384;
+
 /// Fits the gain to the plate pixels of a reduced image `small` (each pixel a `factor`×`factor`
-/// block of an image `size` px): `plate[i]` marks pixel i as plate. Returns `None` when fewer
-/// than 4 × (number of terms) + 16 plate pixels exist or the fit is degenerate.
+/// block of an image `size` px): `plate[i]` marks pixel i as plate; at most about 16 384 of
+/// them, on a regular sub-grid, are used. Returns `None` when fewer than 4 × (number of terms)
+/// + 16 plate pixels are sampled or the fit is degenerate.
 pub fn fit(
     small: &Rgb,
     plate: &[bool],
@@ -171,9 +175,14 @@ pub fn fit(
     let (w, h) = (small.width(), small.height());
     let nt = terms(p.degree).len();
     let half = (factor as f64 - 1.0) / 2.0;
+    // At most about MAX_FIT_POINTS plate pixels, on a regular sub-grid of the coarse image:
+    // ten coefficients of a smooth surface need thousands of samples, not the full frame, and
+    // the fit is the coarse pass's dearest step otherwise.
+    let n_plate = plate.iter().filter(|v| **v).count();
+    let stride = ((n_plate as f64 / MAX_FIT_POINTS as f64).sqrt().ceil() as usize).max(1);
     let mut pts: Vec<(f64, f64, f64)> = Vec::new();
-    for j in 0..h {
-        for i in 0..w {
+    for j in (0..h).step_by(stride) {
+        for i in (0..w).step_by(stride) {
             let k = j * w + i;
             if plate[k] {
                 let y = 0.299 * small.r.data[k] + 0.587 * small.g.data[k] + 0.114 * small.b.data[k];
@@ -192,37 +201,49 @@ pub fn fit(
     }
     let mut keep = vec![true; pts.len()];
     let mut coef = vec![0.0; nt];
-    let mut b = Vec::with_capacity(nt);
+    let tm = terms(p.degree);
+    // The basis of every point, computed once (nt ≤ 15 values per point).
+    let bases: Vec<f64> = pts
+        .iter()
+        .flat_map(|q| {
+            tm.iter()
+                .map(move |&(a, b)| q.0.powi(a as i32) * q.1.powi(b as i32))
+        })
+        .collect();
     let mut used = 0;
     for _ in 0..3 {
-        // Normal equations (nt ≤ 15; the basis is well conditioned on [−1, 1]²).
-        let mut ata = nalgebra::DMatrix::<f64>::zeros(nt, nt);
-        let mut atb = nalgebra::DVector::<f64>::zeros(nt);
+        // Normal equations (nt ≤ 15; the basis is well conditioned on [−1, 1]²), upper
+        // triangle accumulated and mirrored.
+        let mut ata = [0.0f64; 15 * 15];
+        let mut atb = [0.0f64; 15];
         used = 0;
-        for (q, k) in pts.iter().zip(&keep) {
+        for ((q, k), b) in pts.iter().zip(&keep).zip(bases.chunks_exact(nt)) {
             if !k {
                 continue;
             }
             used += 1;
-            basis(p.degree, q.0, q.1, &mut b);
             for r in 0..nt {
                 atb[r] += b[r] * q.2;
-                for c in 0..nt {
-                    ata[(r, c)] += b[r] * b[c];
+                let row = &mut ata[r * 15..r * 15 + 15];
+                for c in r..nt {
+                    row[c] += b[r] * b[c];
                 }
             }
         }
         if used < 4 * nt {
             return None;
         }
+        let ata = nalgebra::DMatrix::<f64>::from_fn(nt, nt, |r, c| {
+            let (r, c) = if r <= c { (r, c) } else { (c, r) };
+            ata[r * 15 + c]
+        });
+        let atb = nalgebra::DVector::<f64>::from_fn(nt, |r, _| atb[r]);
         let sol = ata.lu().solve(&atb)?;
         coef = sol.iter().copied().collect();
         let mut res: Vec<f64> = pts
             .iter()
-            .map(|q| {
-                basis(p.degree, q.0, q.1, &mut b);
-                (q.2 - b.iter().zip(&coef).map(|(x, c)| x * c).sum::<f64>()).abs()
-            })
+            .zip(bases.chunks_exact(nt))
+            .map(|(q, b)| (q.2 - b.iter().zip(&coef).map(|(x, c)| x * c).sum::<f64>()).abs())
             .collect();
         let lim = (3.0 * 1.4826 * median(&mut res.clone())).max(1.0);
         for (k, r) in keep.iter_mut().zip(res.iter_mut()) {
@@ -230,14 +251,11 @@ pub fn fit(
         }
     }
     // Normalise to 1 at the plate's median fitted value.
-    let mut fitted: Vec<f64> = pts
-        .iter()
+    let mut fitted: Vec<f64> = bases
+        .chunks_exact(nt)
         .zip(&keep)
         .filter(|(_, k)| **k)
-        .map(|(q, _)| {
-            basis(p.degree, q.0, q.1, &mut b);
-            b.iter().zip(&coef).map(|(x, c)| x * c).sum::<f64>()
-        })
+        .map(|(b, _)| b.iter().zip(&coef).map(|(x, c)| x * c).sum::<f64>())
         .collect();
     let m = median(&mut fitted);
     if !(m.is_finite() && m > 1.0) {
