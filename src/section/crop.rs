@@ -440,21 +440,24 @@ fn segment_small(small: &Rgb, factor: u32, p: &CropParams) -> Result<Coarse> {
 fn bands(mask: &GrayImage) -> Option<Error> {
     use imageproc::region_labelling::{connected_components, Connectivity};
     let lab = connected_components(mask, Connectivity::Eight, Luma([0u8]));
-    let mut boxes: std::collections::HashMap<u32, (u32, u32, u32, u32)> = Default::default();
+    // Bounding box per label (labels run 1..=n): x0, y0, x1, y1; empty labels keep x0 > x1.
+    let n = lab.as_raw().iter().copied().max().unwrap_or(0) as usize;
+    let mut boxes = vec![(u32::MAX, u32::MAX, 0u32, 0u32); n + 1];
     for (x, y, l) in lab.enumerate_pixels() {
-        let l = l.0[0];
+        let l = l.0[0] as usize;
         if l == 0 {
             continue;
         }
-        let b = boxes.entry(l).or_insert((x, y, x, y));
+        let b = &mut boxes[l];
         b.0 = b.0.min(x);
         b.1 = b.1.min(y);
         b.2 = b.2.max(x);
         b.3 = b.3.max(y);
     }
-    let widest = boxes.values().map(|b| b.2 - b.0 + 1).max()?;
+    let boxes: Vec<(u32, u32, u32, u32)> = boxes.into_iter().filter(|b| b.0 <= b.2).collect();
+    let widest = boxes.iter().map(|b| b.2 - b.0 + 1).max()?;
     let mut wide: Vec<(u32, u32, u32, u32)> = boxes
-        .into_values()
+        .into_iter()
         .filter(|b| (b.2 - b.0 + 1) * 2 >= widest && widest >= 8)
         .collect();
     if wide.len() < 2 {

@@ -135,7 +135,12 @@ fn main() {
         .collect();
     let secs = t0.elapsed().as_secs_f64();
     println!(
-        "{} sections (seeds {:?}, {} per seed), JPEG q85–95, {} crop, {}, {:.0} s",
+        "{}: {} sections (seeds {:?}, {} per seed), JPEG q85–95, {} crop, {}, {:.0} s",
+        if issue {
+            "issue edge cases"
+        } else {
+            "robustness"
+        },
         rows.len(),
         seeds,
         n,
