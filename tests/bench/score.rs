@@ -172,7 +172,8 @@ fn cutface_args(dir: &Path, out: &Path, threads: usize) -> Vec<OsString> {
     a.push(dir.into());
     a.extend(os(&["--crop", "auto", "--quiet", "--out"]));
     a.push(out.into());
-    a.extend(os(&["--threads", &threads.to_string()]));
+    // Every round rewrites the same table (the overwrite guard wants --force).
+    a.extend(os(&["--threads", &threads.to_string(), "--force"]));
     a
 }
 
@@ -502,7 +503,7 @@ fn cutface_stages(files: &[PathBuf]) -> CfStages {
                     coarse_factor: c.factor,
                     stalk_width_px: Some(((c.extent.1 - c.extent.0) * c.factor) as f64),
                     um_per_px: None,
-                    colours,
+                    colours: &colours,
                     defects: &dfx,
                     sigma_px: p.blur.sigma_px,
                 },
