@@ -18,6 +18,7 @@ pub mod model;
 pub mod plot;
 pub mod profile;
 pub mod render;
+pub mod report;
 pub mod roughness;
 pub mod safe_out;
 pub mod scores;

@@ -9,6 +9,7 @@ mod compare;
 mod demo;
 mod forces;
 mod render;
+pub(crate) mod report;
 mod score;
 mod simulate;
 mod slurm;
@@ -43,6 +44,9 @@ enum Command {
     /// Render DEM particle files (LAMMPS/LIGGGHTS, Yade, VTK, VTP, EDEM) into sections and
     /// score them like photos (`source = dem`).
     Render(Box<render::RenderArgs>),
+    /// One self-contained HTML report (figures, overlays, statistics, provenance) from any mix
+    /// of scores, compare, validate and sweep outputs.
+    Report(report::ReportArgs),
     /// Generate synthetic sections with a known profile (images + JSON ground truth).
     Synth(synth::SynthArgs),
     /// Run a bonded-particle DEM scenario (the shear test or the cutting test) from a TOML
@@ -77,6 +81,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Validate(a) => validate::run(a),
         Command::Forces(a) => forces::run(a),
         Command::Render(a) => render::run(*a),
+        Command::Report(a) => report::run(a),
         Command::Tool(a) => tool::run(a),
         Command::Slurm(a) => slurm::run(a),
     }
