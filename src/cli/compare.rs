@@ -51,6 +51,10 @@ pub struct CompareArgs {
     /// Bar chart of failure rates with Wilson intervals, .png or .svg (repeatable).
     #[arg(long, value_name = "FILE")]
     pub rates_plot: Vec<PathBuf>,
+    /// Also write a self-contained HTML report (statistics, failure rates, and the gallery of
+    /// the table's overlays from its `overlay` column or `overlays/` beside it) here.
+    #[arg(long, value_name = "FILE")]
+    pub report: Option<PathBuf>,
     /// Leave out rows flagged by the section quality checks (`qc = warn: …`), as failed rows
     /// are; without it they are counted per group and kept.
     #[arg(long)]
@@ -68,6 +72,7 @@ struct Compare {
     json: Option<PathBuf>,
     plots: Vec<PathBuf>,
     rates_plots: Vec<PathBuf>,
+    report: Option<PathBuf>,
     quiet: bool,
 }
 
@@ -76,6 +81,9 @@ impl CompareArgs {
     fn validate(self) -> anyhow::Result<Compare> {
         for p in self.plot.iter().chain(&self.rates_plot) {
             Format::from_path(p)?;
+        }
+        if let Some(r) = &self.report {
+            super::report::check_html(r, "--report")?;
         }
         let config = CompareConfig {
             by: self.by,
@@ -100,6 +108,7 @@ impl CompareArgs {
             json: self.json,
             plots: self.plot,
             rates_plots: self.rates_plot,
+            report: self.report,
             quiet: self.quiet,
         })
     }
@@ -109,7 +118,11 @@ impl CompareArgs {
 pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     let c = args.validate()?;
     super::util::protect([c.table.as_path()]);
-    let mut outs = vec![("--out", c.out.as_deref()), ("--json", c.json.as_deref())];
+    let mut outs = vec![
+        ("--out", c.out.as_deref()),
+        ("--json", c.json.as_deref()),
+        ("--report", c.report.as_deref()),
+    ];
     outs.extend(c.plots.iter().map(|p| ("--plot", Some(p.as_path()))));
     outs.extend(
         c.rates_plots
@@ -130,6 +143,26 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
         written.push(p.clone());
     }
     written.extend(report.write_plots(&c.plots, &c.rates_plots)?);
+    if let Some(rp) = &c.report {
+        use cutface::report::{load, Hashes, Input};
+        let mut hashes = Hashes::default();
+        let mut inputs = Vec::new();
+        // The compared table: a scores table brings its gallery; any other table (forces) is
+        // hashed only.
+        match load(&c.table, &mut hashes) {
+            Ok(i @ Input::Scores(_)) => inputs.push(i),
+            _ => {
+                hashes = Hashes::default();
+                hashes.read(&c.table)?;
+            }
+        }
+        inputs.push(Input::Compare {
+            path: c.table.clone(),
+            json: report.to_json(),
+        });
+        super::report::write_loaded(&inputs, hashes, rp)?;
+        written.push(rp.clone());
+    }
     if !written.is_empty() {
         text.push('\n');
         for p in written {

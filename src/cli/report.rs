@@ -2,7 +2,7 @@
 //! outputs; and [`write_report`], which `score`, `compare`, `validate` and `simulate --sweep`
 //! call for `--report FILE`.
 
-use cutface::report::{build, load, Hashes, Provenance};
+use cutface::report::{build, load, Hashes, Input, Provenance};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -44,6 +44,11 @@ pub fn write_report(inputs: &[PathBuf], out: &Path) -> anyhow::Result<()> {
     for p in inputs {
         loaded.push(load(p, &mut hashes)?);
     }
+    write_loaded(&loaded, hashes, out)
+}
+
+/// Builds the page from inputs already in memory (a command's own results) and writes it.
+pub fn write_loaded(loaded: &[Input], hashes: Hashes, out: &Path) -> anyhow::Result<()> {
     let prov = Provenance {
         version: env!("CARGO_PKG_VERSION").to_string(),
         command: command_line(),
@@ -56,13 +61,7 @@ pub fn write_report(inputs: &[PathBuf], out: &Path) -> anyhow::Result<()> {
 
 /// Runs `cutface report`.
 pub fn run(a: ReportArgs) -> anyhow::Result<ExitCode> {
-    if a.out.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref()
-        != Some("html")
-        && a.out.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref()
-            != Some("htm")
-    {
-        anyhow::bail!("--out {}: the report is HTML; name the file *.html", a.out.display());
-    }
+    check_html(&a.out, "--out")?;
     super::util::protect(a.inputs.iter().map(|p| p.as_path()));
     super::util::check_outputs(&[("--out", Some(a.out.as_path()))])?;
     write_report(&a.inputs, &a.out)?;
@@ -70,4 +69,16 @@ pub fn run(a: ReportArgs) -> anyhow::Result<ExitCode> {
         println!("wrote {}", a.out.display());
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Refuses a report file not named `*.html` / `*.htm` (checked before any work).
+pub fn check_html(p: &Path, flag: &str) -> anyhow::Result<()> {
+    let ext = p
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    if !matches!(ext.as_deref(), Some("html" | "htm")) {
+        anyhow::bail!("{flag} {}: the report is HTML; name the file *.html", p.display());
+    }
+    Ok(())
 }

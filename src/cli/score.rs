@@ -136,6 +136,10 @@ pub struct ScoreArgs {
     /// Also write the scores table as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Also write a self-contained HTML report (statistics, failure rates, the gallery of
+    /// overlays when --overlays is given) here, after the other outputs.
+    #[arg(long, value_name = "FILE")]
+    report: Option<PathBuf>,
     /// Write an overlay PNG per image (crop box and extracted profile) into this folder.
     #[arg(long)]
     overlays: Option<PathBuf>,
@@ -248,7 +252,14 @@ pub fn run(a: ScoreArgs) -> anyhow::Result<ExitCode> {
     super::util::protect(a.inputs.iter().map(PathBuf::as_path));
     super::util::protect(a.manifest.iter().map(PathBuf::as_path));
     super::util::protect(inputs.iter().map(|i| i.path.as_path()));
-    super::util::check_outputs(&[("--out", a.out.as_deref()), ("--json", a.json.as_deref())])?;
+    if let Some(r) = &a.report {
+        super::report::check_html(r, "--report")?;
+    }
+    super::util::check_outputs(&[
+        ("--out", a.out.as_deref()),
+        ("--json", a.json.as_deref()),
+        ("--report", a.report.as_deref()),
+    ])?;
     if let Some(dir) = &a.overlays {
         cutface::safe_out::check_dir(dir, "--overlays")?;
         // Every overlay checked before the first image is scored: a refusal costs nothing.
@@ -338,6 +349,26 @@ pub fn run(a: ScoreArgs) -> anyhow::Result<ExitCode> {
         } else {
             table.write_json(p)?;
         }
+    }
+    if let Some(rp) = &a.report {
+        let mut hashes = cutface::report::Hashes::default();
+        let paths: Vec<PathBuf> = match &a.overlays {
+            Some(dir) => batch::overlay_files(&inputs, manifest.as_ref())
+                .iter()
+                .map(|n| dir.join(n))
+                .collect(),
+            None => vec![PathBuf::new(); rows.len()],
+        };
+        let overlays = cutface::report::embed_overlays(&paths, &mut hashes)?;
+        for i in &inputs {
+            hashes.read(&i.path).ok();
+        }
+        let scores = cutface::report::Scores {
+            path: a.out.clone().unwrap_or_else(|| PathBuf::from("(stdout)")),
+            table: table.clone(),
+            overlays,
+        };
+        super::report::write_loaded(&[cutface::report::Input::Scores(scores)], hashes, rp)?;
     }
     let failed: Vec<String> = rows.iter().filter_map(|r| r.failure()).collect();
     let flagged = rows

@@ -89,7 +89,8 @@ pub enum Input {
 pub struct Hashes(pub Vec<(PathBuf, String)>);
 
 impl Hashes {
-    fn read(&mut self, path: &Path) -> Result<Vec<u8>> {
+    /// Reads `path` and records its hash.
+    pub fn read(&mut self, path: &Path) -> Result<Vec<u8>> {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
         let h = Sha256::digest(&bytes);
         let hex = h.iter().map(|b| format!("{b:02x}")).collect::<String>();
@@ -167,10 +168,8 @@ pub fn load(path: &Path, hashes: &mut Hashes) -> Result<Input> {
 
 fn load_overlays(path: &Path, table: &Table, hashes: &mut Hashes) -> Result<Vec<Option<Overlay>>> {
     let dir = path.parent().unwrap_or(Path::new("."));
-    let mut out = Vec::with_capacity(table.rows.len());
-    for r in 0..table.rows.len() {
-        let given = table.get(r, "overlay").filter(|s| !s.is_empty());
-        let p = match given {
+    let paths: Vec<PathBuf> = (0..table.rows.len())
+        .map(|r| match table.get(r, "overlay").filter(|s| !s.is_empty()) {
             Some(o) => {
                 let p = PathBuf::from(o);
                 if p.is_absolute() {
@@ -183,15 +182,24 @@ fn load_overlays(path: &Path, table: &Table, hashes: &mut Hashes) -> Result<Vec<
                 let s = table.get(r, "sample").unwrap_or("");
                 dir.join("overlays").join(crate::batch::overlay_name(s))
             }
-        };
-        // A missing overlay is not an error: the gallery says so on the card.
-        out.push(if p.is_file() {
-            Some(embed_overlay(&p, hashes)?)
-        } else {
-            None
-        });
-    }
-    Ok(out)
+        })
+        .collect();
+    embed_overlays(&paths, hashes)
+}
+
+/// Reads the overlay PNG of each row (a path that is no file gives `None`: the gallery says
+/// "no overlay"), as thumbnail and full size.
+pub fn embed_overlays(paths: &[PathBuf], hashes: &mut Hashes) -> Result<Vec<Option<Overlay>>> {
+    paths
+        .iter()
+        .map(|p| {
+            if p.is_file() {
+                embed_overlay(p, hashes).map(Some)
+            } else {
+                Ok(None)
+            }
+        })
+        .collect()
 }
 
 fn embed_overlay(p: &Path, hashes: &mut Hashes) -> Result<Overlay> {

@@ -24,7 +24,7 @@ const STYLE: &str = "body{font-family:system-ui,sans-serif;margin:0 auto;max-wid
 h1{margin-bottom:0}h2{border-bottom:2px solid #0072B2;padding-bottom:2px;margin-top:2em}\
 table{border-collapse:collapse;margin:.5em 0 1em;font-size:14px}th,td{border:1px solid #ccc;padding:3px 8px;text-align:left}\
 th{background:#eef3f8}td.num{text-align:right}.warn{color:#D55E00;font-weight:bold}.muted{color:#666}\
-.figs{display:flex;flex-wrap:wrap;gap:12px}svg.fig{background:#fff;border:1px solid #ddd}\
+.figs{display:flex;flex-wrap:wrap;gap:12px}svg.fig{background:#fff;border:1px solid #ddd;width:520px;max-width:100%;height:auto}\
 .gallery{display:flex;flex-wrap:wrap;gap:10px}.card{margin:0;border:1px solid #ccc;padding:6px;width:240px;font-size:13px;background:#fafafa}\
 .card[data-qc=warn]{border-color:#E69F00;border-width:2px}.card[data-qc=failed]{border-color:#D55E00;border-width:2px}\
 .card img{width:240px;display:block}.noimg{height:80px;display:flex;align-items:center;justify-content:center;background:#eee;color:#666}\
@@ -243,7 +243,7 @@ fn summary(
             .join(", ");
         let _ = writeln!(
             h,
-            "<li><b>{n} sections</b> scored in <code>{}</code> ({}){}: \
+            "<li><b>{n} sections</b> scored in <code>{}</code>, measured: {}{}: \
              <span class=\"{}\">{failed} failed</span>, <span class=\"{}\">{warned} with quality-check warnings</span>.</li>",
             escape(&sc.path.display().to_string()),
             metric_label(rac_col(t), None),

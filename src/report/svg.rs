@@ -154,7 +154,11 @@ pub fn bars(title: &str, x_label: &str, y_label: &str, bars: &[Bar]) -> String {
         let _ = write!(
             s,
             "<rect class=\"bar\" x=\"{x:.1}\" y=\"{yt:.1}\" width=\"{bw:.1}\" height=\"{h:.1}\" fill=\"{c}\" opacity=\"0.85\"/>\
-             <text x=\"{cx:.1}\" y=\"{ly}\" text-anchor=\"middle\" font-size=\"12\">{l}</text>",
+             <text x=\"{cx:.1}\" y=\"{ly}\" text-anchor=\"middle\" font-size=\"12\">{l}</text>\
+             <text x=\"{vx:.1}\" y=\"{vy:.1}\" font-size=\"11\" fill=\"#333\">{v}</text>",
+            vx = cx + 8.0,
+            vy = top.min(base) - 3.0,
+            v = super::html::num(Some(b.value)),
             x = cx - bw / 2.0,
             yt = top.min(base),
             h = (base - top).abs(),
