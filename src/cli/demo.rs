@@ -5,7 +5,8 @@
 //! 2. compare the groups (all statistics, failure rates) and write the two plots;
 //! 3. the bonded-particle DEM: a small shear test simulated, its retained piece rendered and
 //!    scored by the same section pipeline (`source = dem`);
-//! 4. the validation workbench's walkthrough on shipped data with hidden effects.
+//! 4. the validation workbench's walkthrough on shipped data with hidden effects;
+//! 5. `cutface report`: everything above on one HTML page (`report.html`).
 
 use anyhow::Context;
 use clap::Args;
@@ -221,6 +222,17 @@ pub fn run(a: DemoArgs) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&vdir)?;
     let text = cutface::validate::walkthrough(&vdir)?;
     print!("{text}");
+
+    // 6. One page of everything above.
+    heading("6. cutface report: one HTML page of all of the above");
+    run_self(&[
+        "report",
+        &s(&scores),
+        &s(&cut_out),
+        &s(&vdir),
+        "--out",
+        &s(&out.join("report.html")),
+    ])?;
 
     heading("done");
     println!("everything the demo wrote is in {}", out.display());

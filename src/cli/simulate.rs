@@ -72,6 +72,10 @@ pub struct SimulateArgs {
     /// job); on a terminal a bar is shown instead. 0 prints one at every force sample.
     #[arg(long, default_value_t = 5.0)]
     progress_every: f64,
+    /// With a sweep: also write a self-contained HTML report of the sweep folder (curves, the
+    /// runs, its figures) here, after the sweep's own outputs.
+    #[arg(long, value_name = "FILE")]
+    report: Option<PathBuf>,
     /// The section pipeline's parameters for scoring the cut faces: the same flags, defaults
     /// and meaning as `score`.
     #[command(flatten)]
@@ -129,6 +133,13 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from("sim-out"));
     let is_sweep = !axes.is_empty() || a.config.len() > 1;
     sweep_out_check(&out, is_sweep && !a.no_resume)?;
+    if let Some(r) = &a.report {
+        if !is_sweep {
+            bail!("--report writes a sweep's report; give --sweep (or several --config)");
+        }
+        super::report::check_html(r, "--report")?;
+        super::util::check_outputs(&[("--report", Some(r.as_path()))])?;
+    }
     if is_sweep {
         if a.speed_check {
             bail!("--speed-check runs one shear scenario; it does not combine with --sweep or several --config");
@@ -523,7 +534,12 @@ fn sweep(
             ran_as: "all".into(),
         },
     )?;
-    Ok(print_sweep(&rep, out))
+    let code = print_sweep(&rep, out);
+    if let Some(r) = &a.report {
+        super::report::write_report(&[out.to_path_buf()], r)?;
+        println!("wrote {}", r.display());
+    }
+    Ok(code)
 }
 
 /// `--config … --plan FILE`: the sweep written down as a plan; nothing runs.

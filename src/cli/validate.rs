@@ -91,10 +91,17 @@ pub struct ValidateArgs {
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
+    /// Also write a self-contained HTML report of OUT (its history and plots) here, after the
+    /// other outputs; needs the history in OUT/history.jsonl.
+    #[arg(long, value_name = "FILE")]
+    report: Option<PathBuf>,
 }
 
 /// Phase 1: checks that need no I/O.
 fn check(a: &ValidateArgs) -> anyhow::Result<()> {
+    if let Some(r) = &a.report {
+        super::report::check_html(r, "--report")?;
+    }
     if a.folds < 2 {
         bail!("--folds: needs at least 2, got {}", a.folds);
     }
@@ -240,6 +247,7 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<ExitCode> {
         cutface::safe_out::own_dir(&a.out);
     }
     cutface::safe_out::check(&a.out.join("report.json"))?;
+    super::util::check_outputs(&[("--report", a.report.as_deref())])?;
     let (data, spec, opts, filtered_out) = resolve(&a)?;
     let mut run = validate(&data, &spec, &opts)
         .map_err(as_flags)
@@ -273,6 +281,12 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<ExitCode> {
                 hist.display(),
                 a.out.display()
             );
+        }
+    }
+    if let Some(r) = &a.report {
+        super::report::write_report(std::slice::from_ref(&a.out), r)?;
+        if !a.json {
+            println!("wrote {}", r.display());
         }
     }
     Ok(ExitCode::SUCCESS)
