@@ -54,7 +54,7 @@ pub fn write_loaded(loaded: &[Input], hashes: Hashes, out: &Path) -> anyhow::Res
         command: command_line(),
         hashes,
     };
-    let page = build(&loaded, &prov);
+    let page = build(loaded, &prov);
     cutface::table::write_atomic(out, page.as_bytes())?;
     Ok(())
 }
@@ -78,7 +78,10 @@ pub fn check_html(p: &Path, flag: &str) -> anyhow::Result<()> {
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase());
     if !matches!(ext.as_deref(), Some("html" | "htm")) {
-        anyhow::bail!("{flag} {}: the report is HTML; name the file *.html", p.display());
+        anyhow::bail!(
+            "{flag} {}: the report is HTML; name the file *.html",
+            p.display()
+        );
     }
     Ok(())
 }

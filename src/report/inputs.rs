@@ -101,7 +101,10 @@ impl Hashes {
 
 /// SHA-256 of `bytes`, hex.
 pub fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// Reads `path` and tells its kind from its content.
@@ -169,20 +172,22 @@ pub fn load(path: &Path, hashes: &mut Hashes) -> Result<Input> {
 fn load_overlays(path: &Path, table: &Table, hashes: &mut Hashes) -> Result<Vec<Option<Overlay>>> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let paths: Vec<PathBuf> = (0..table.rows.len())
-        .map(|r| match table.get(r, "overlay").filter(|s| !s.is_empty()) {
-            Some(o) => {
-                let p = PathBuf::from(o);
-                if p.is_absolute() {
-                    p
-                } else {
-                    dir.join(p)
+        .map(
+            |r| match table.get(r, "overlay").filter(|s| !s.is_empty()) {
+                Some(o) => {
+                    let p = PathBuf::from(o);
+                    if p.is_absolute() {
+                        p
+                    } else {
+                        dir.join(p)
+                    }
                 }
-            }
-            None => {
-                let s = table.get(r, "sample").unwrap_or("");
-                dir.join("overlays").join(crate::batch::overlay_name(s))
-            }
-        })
+                None => {
+                    let s = table.get(r, "sample").unwrap_or("");
+                    dir.join("overlays").join(crate::batch::overlay_name(s))
+                }
+            },
+        )
         .collect();
     embed_overlays(&paths, hashes)
 }
@@ -277,7 +282,12 @@ fn load_validate(dir: &Path, hashes: &mut Hashes) -> Result<Validate> {
         .collect();
     subs.sort_by_key(|p| {
         let n = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        (n.trim_start_matches("run").parse::<u64>().unwrap_or(u64::MAX), n.to_string())
+        (
+            n.trim_start_matches("run")
+                .parse::<u64>()
+                .unwrap_or(u64::MAX),
+            n.to_string(),
+        )
     });
     for s in subs {
         figures.extend(figures_under(dir, &s, hashes)?);
@@ -328,7 +338,10 @@ mod tests {
         std::fs::write(&other, "a,b\n1,2\n").unwrap();
         let e = load(&other, &mut h).unwrap_err().to_string();
         assert!(e.contains("o.csv") && e.contains("neither"), "{e}");
-        assert!(load(d.path(), &mut h).unwrap_err().to_string().contains("history.jsonl"));
+        assert!(load(d.path(), &mut h)
+            .unwrap_err()
+            .to_string()
+            .contains("history.jsonl"));
         assert_eq!(h.0.len(), 3);
     }
 }

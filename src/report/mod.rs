@@ -9,5 +9,7 @@ mod inputs;
 mod page;
 pub mod svg;
 
-pub use inputs::{embed_overlays, load, sha256_hex, Figure, Hashes, Input, Overlay, Scores, Sweep, Validate};
+pub use inputs::{
+    embed_overlays, load, sha256_hex, Figure, Hashes, Input, Overlay, Scores, Sweep, Validate,
+};
 pub use page::{build, metric_label, Provenance};

@@ -277,7 +277,12 @@ fn summary(
             h,
             "<li>Group comparison <code>{}</code>: {groups} groups by {}, metrics {}.</li>",
             escape(p),
-            escape(&c["config"]["by"].as_array().map(|b| b.iter().map(s).collect::<Vec<_>>().join("/")).unwrap_or_default()),
+            escape(
+                &c["config"]["by"]
+                    .as_array()
+                    .map(|b| b.iter().map(s).collect::<Vec<_>>().join("/"))
+                    .unwrap_or_default()
+            ),
             escape(&metrics.join(", ")),
         );
     }
@@ -327,7 +332,11 @@ fn groups(h: &mut String, compares: &[(String, Value)], note: Option<&str>) {
                     s(&g["group"]),
                     s(&g["n"]),
                     num(f(&g["mean"])),
-                    format!("{} – {}", num(f(&g["mean_ci_low"])), num(f(&g["mean_ci_high"]))),
+                    format!(
+                        "{} – {}",
+                        num(f(&g["mean_ci_low"])),
+                        num(f(&g["mean_ci_high"]))
+                    ),
                     num(f(&g["sd"])),
                     num(f(&g["median"])),
                     format!("{} – {}", num(f(&g["min"])), num(f(&g["max"]))),
@@ -342,7 +351,16 @@ fn groups(h: &mut String, compares: &[(String, Value)], note: Option<&str>) {
                 }
             }
             h.push_str(&table(
-                &["group", "n", "mean", "95 % CI of the mean", "SD", "median", "range", "Shapiro–Wilk p"],
+                &[
+                    "group",
+                    "n",
+                    "mean",
+                    "95 % CI of the mean",
+                    "SD",
+                    "median",
+                    "range",
+                    "Shapiro–Wilk p",
+                ],
                 &rows,
                 "stats",
             ));
@@ -414,7 +432,11 @@ fn failures(h: &mut String, compares: &[(String, Value)]) {
                     s(&r["group"]),
                     format!("{} / {}", s(&r["count"]), s(&r["n"])),
                     num(f(&r["rate_pct"])),
-                    format!("{} – {}", num(f(&r["ci_low_pct"])), num(f(&r["ci_high_pct"]))),
+                    format!(
+                        "{} – {}",
+                        num(f(&r["ci_low_pct"])),
+                        num(f(&r["ci_high_pct"]))
+                    ),
                 ]);
                 bs.push(Bar {
                     label: s(&r["group"]),
@@ -432,7 +454,13 @@ fn failures(h: &mut String, compares: &[(String, Value)]) {
     }
     h.push_str("</div>");
     h.push_str(&table(
-        &["failure mode", "group", "sections", "rate (%)", "95 % Wilson interval (%)"],
+        &[
+            "failure mode",
+            "group",
+            "sections",
+            "rate (%)",
+            "95 % Wilson interval (%)",
+        ],
         &rows,
         "rates",
     ));
@@ -451,7 +479,11 @@ fn gallery(h: &mut String, sc: &Scores, k: usize) {
             }
         }
     }
-    let id = if k == 0 { "gallery".to_string() } else { format!("gallery-{k}") };
+    let id = if k == 0 {
+        "gallery".to_string()
+    } else {
+        format!("gallery-{k}")
+    };
     let _ = writeln!(
         h,
         "<h2 id=\"{id}\">Section gallery</h2><p class=\"muted\">Each section's overlay (the detected cut edge on the photo) from <code>{}</code>; click a picture for the full size. Orange frame: quality-check warning; red: failed.</p>",
@@ -462,17 +494,16 @@ fn gallery(h: &mut String, sc: &Scores, k: usize) {
         for g in &gvals {
             let _ = write!(h, "<option value=\"{0}\">{0}</option>", escape(g));
         }
-        let _ = write!(
+        let _ = writeln!(
             h,
             "</select></label><label>quality <select id=\"f-qc\"><option value=\"\">all</option>\
              <option value=\"ok\">ok</option><option value=\"warn\">qc warning</option><option value=\"failed\">failed</option></select></label>\
              <label>order <select id=\"f-sort\"><option value=\"\">as scored</option><option value=\"asc\">{0} ascending</option>\
-             <option value=\"desc\">{0} descending</option></select></label><span id=\"g-count\"></span></div>\n",
+             <option value=\"desc\">{0} descending</option></select></label><span id=\"g-count\"></span></div>",
             escape(&metric_label(rac, None))
         );
     }
     let _ = write!(h, "<div class=\"gallery\" id=\"{id}-cards\">");
-    let _ = (k == 0).then(|| ());
     for r in 0..t.rows.len() {
         let sample = t.get(r, "sample").unwrap_or("");
         let group = gcol.and_then(|g| t.get(r, g)).unwrap_or("");
@@ -565,12 +596,23 @@ fn sweep(h: &mut String, sw: &Sweep) {
                 &format!("{} vs {}", metric_label(y, None), metric_label(x, None)),
                 &metric_label(x, None),
                 &metric_label(y, None),
-                &[Series { name: String::new(), points: pts }],
+                &[Series {
+                    name: String::new(),
+                    points: pts,
+                }],
             ));
         }
     }
     h.push_str("</div>");
-    let cols = ["run", "blade_angle_deg", "peak_resultant_n", "ra_c_um", "fracture_mode", "ending", "status"];
+    let cols = [
+        "run",
+        "blade_angle_deg",
+        "peak_resultant_n",
+        "ra_c_um",
+        "fracture_mode",
+        "ending",
+        "status",
+    ];
     let cols: Vec<&str> = cols.into_iter().filter(|c| t.col(c).is_some()).collect();
     let rows: Vec<Vec<String>> = (0..t.rows.len())
         .map(|r| {
@@ -595,7 +637,12 @@ fn figures(h: &mut String, figs: &[super::inputs::Figure], what: &str) {
     if figs.is_empty() {
         return;
     }
-    let _ = write!(h, "<details><summary>{} ({} PNG files)</summary><div class=\"figs\">", escape(what), figs.len());
+    let _ = write!(
+        h,
+        "<details><summary>{} ({} PNG files)</summary><div class=\"figs\">",
+        escape(what),
+        figs.len()
+    );
     for fg in figs {
         let _ = write!(
             h,
@@ -616,32 +663,58 @@ fn validation(h: &mut String, v: &Validate) {
     let mut rows = Vec::new();
     let mut bs = Vec::new();
     for r in &v.runs {
-        let effects: Vec<String> = r["effects"].as_array().map(|e| e.iter().map(s).collect()).unwrap_or_default();
+        let effects: Vec<String> = r["effects"]
+            .as_array()
+            .map(|e| e.iter().map(s).collect())
+            .unwrap_or_default();
         let model = if effects.is_empty() {
             format!("{} (baseline)", s(&r["model"]))
         } else {
             format!("{} + {}", s(&r["model"]), effects.join(" + "))
         };
-        let supported: Vec<String> = r["supported"].as_array().map(|e| e.iter().map(s).collect()).unwrap_or_default();
+        let supported: Vec<String> = r["supported"]
+            .as_array()
+            .map(|e| e.iter().map(s).collect())
+            .unwrap_or_default();
         rows.push(vec![
             s(&r["run"]),
             model,
             num(f(&r["errors"]["chi2_dof"])),
             num(f(&r["errors"]["rel_rmse"]).map(|x| x * 100.0)),
             num(f(&r["errors"]["bic"])),
-            if supported.is_empty() { "none".into() } else { supported.join(", ") },
+            if supported.is_empty() {
+                "none".into()
+            } else {
+                supported.join(", ")
+            },
         ]);
         if let Some(c) = f(&r["errors"]["chi2_dof"]) {
-            bs.push(Bar { label: format!("step {}", s(&r["run"])), value: c, interval: None });
+            bs.push(Bar {
+                label: format!("step {}", s(&r["run"])),
+                value: c,
+                interval: None,
+            });
         }
     }
     h.push_str(&table(
-        &["step", "model + effects", "χ²/dof", "relative error (%)", "BIC", "effects the data support next"],
+        &[
+            "step",
+            "model + effects",
+            "χ²/dof",
+            "relative error (%)",
+            "BIC",
+            "effects the data support next",
+        ],
         &rows,
         "validation",
     ));
     h.push_str("<div class=\"figs\">");
-    h.push_str(&bars("Misfit after each step", "validation step", "χ²/dof (1 = noise level)", &bs));
+    h.push_str(&bars(
+        "Misfit after each step",
+        "validation step",
+        "χ²/dof (1 = noise level)",
+        &bs,
+    ));
     h.push_str("</div>");
     figures(h, &v.figures, "The validation's own plots");
 }
@@ -670,23 +743,57 @@ mod tests {
 
     fn scores(sample: &str, tool: &str) -> Scores {
         let mut t = Table::new(["sample", "tool", "ra_c_px", "qc", "status", "error"]);
-        t.rows.push(vec![sample.into(), tool.into(), "2.5".into(), "ok".into(), "ok".into(), String::new()]);
-        t.rows.push(vec!["b".into(), tool.into(), "3.5".into(), "warn: low contrast".into(), "ok".into(), String::new()]);
-        t.rows.push(vec!["c".into(), "<i>x</i>".into(), String::new(), String::new(), "failed".into(), "c.png: cannot decode".into()]);
+        t.rows.push(vec![
+            sample.into(),
+            tool.into(),
+            "2.5".into(),
+            "ok".into(),
+            "ok".into(),
+            String::new(),
+        ]);
+        t.rows.push(vec![
+            "b".into(),
+            tool.into(),
+            "3.5".into(),
+            "warn: low contrast".into(),
+            "ok".into(),
+            String::new(),
+        ]);
+        t.rows.push(vec![
+            "c".into(),
+            "<i>x</i>".into(),
+            String::new(),
+            String::new(),
+            "failed".into(),
+            "c.png: cannot decode".into(),
+        ]);
         Scores {
             path: PathBuf::from("<script>alert(1)</script>.csv"),
             table: t,
-            overlays: vec![Some(Overlay { thumb_png: vec![1, 2, 3], full_jpeg: vec![4] }), None, None],
+            overlays: vec![
+                Some(Overlay {
+                    thumb_png: vec![1, 2, 3],
+                    full_jpeg: vec![4],
+                }),
+                None,
+                None,
+            ],
         }
     }
 
     #[test]
     fn no_string_from_a_file_reaches_the_page_unescaped() {
-        let inputs = [Input::Scores(scores("<script>alert(1)</script>", "<img src=x onerror=alert(2)>"))];
+        let inputs = [Input::Scores(scores(
+            "<script>alert(1)</script>",
+            "<img src=x onerror=alert(2)>",
+        ))];
         let prov = Provenance {
             version: "0.1.0".into(),
             command: "cutface report '<script>alert(3)</script>.csv'".into(),
-            hashes: Hashes(vec![(PathBuf::from("<script>alert(4)</script>.png"), "00".into())]),
+            hashes: Hashes(vec![(
+                PathBuf::from("<script>alert(4)</script>.png"),
+                "00".into(),
+            )]),
         };
         let page = build(&inputs, &prov);
         // The page's own script is the only <script> element.
@@ -699,16 +806,25 @@ mod tests {
 
     #[test]
     fn gallery_cards_carry_group_flag_and_ra_c() {
-        let page = build(&[Input::Scores(scores("a", "modular"))], &Provenance::default());
+        let page = build(
+            &[Input::Scores(scores("a", "modular"))],
+            &Provenance::default(),
+        );
         assert_eq!(page.matches("<figure class=\"card\"").count(), 3);
         assert!(page.contains("data-group=\"modular\" data-qc=\"ok\" data-rac=\"2.5\""));
         assert!(page.contains("data-qc=\"warn\" data-rac=\"3.5\""));
-        assert!(page.contains("data-group=\"&lt;i&gt;x&lt;/i&gt;\" data-qc=\"failed\" data-rac=\"\""));
+        assert!(
+            page.contains("data-group=\"&lt;i&gt;x&lt;/i&gt;\" data-qc=\"failed\" data-rac=\"\"")
+        );
         // base64 of [1, 2, 3] = "AQID" (RFC 4648).
         assert!(page.contains("data:image/png;base64,AQID"));
         assert!(page.contains("1 failed") && page.contains("1 with quality-check warnings"));
         // No reference to anything outside the file.
-        assert!(!page.contains("http://") || page.matches("http://").count() == page.matches("http://www.w3.org/2000/svg").count());
+        assert!(
+            !page.contains("http://")
+                || page.matches("http://").count()
+                    == page.matches("http://www.w3.org/2000/svg").count()
+        );
         assert!(!page.contains("https://"));
     }
 }

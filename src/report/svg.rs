@@ -236,7 +236,10 @@ mod tests {
     #[test]
     fn ticks_are_round_and_cover_the_range() {
         assert_eq!(ticks(0.0, 10.0), vec![0.0, 2.0, 4.0, 6.0, 8.0, 10.0]);
-        assert_eq!(ticks(0.0, 1.0), vec![0.0, 0.2, 0.4, 0.6000000000000001, 0.8, 1.0]);
+        assert_eq!(
+            ticks(0.0, 1.0),
+            vec![0.0, 0.2, 0.4, 0.6000000000000001, 0.8, 1.0]
+        );
         let t = ticks(27.0, 78.0);
         assert_eq!(t.first(), Some(&30.0));
         assert_eq!(t.last(), Some(&70.0));
@@ -254,11 +257,23 @@ mod tests {
             "t",
             "x",
             "y",
-            &[Bar { label: "<script>alert(1)</script>".into(), value: 1.0, interval: Some((0.5, 1.5)) }],
+            &[Bar {
+                label: "<script>alert(1)</script>".into(),
+                value: 1.0,
+                interval: Some((0.5, 1.5)),
+            }],
         );
         assert!(!b.contains("<script>"));
         assert_eq!(b.matches("class=\"bar\"").count(), 1);
-        let p = points("t", "x", "y", &[Series { name: "<img>".into(), points: vec![(1.0, 2.0), (2.0, 3.0)] }]);
+        let p = points(
+            "t",
+            "x",
+            "y",
+            &[Series {
+                name: "<img>".into(),
+                points: vec![(1.0, 2.0), (2.0, 3.0)],
+            }],
+        );
         assert_eq!(p.matches("class=\"pt\"").count(), 2);
     }
 }

@@ -13,7 +13,12 @@ use std::process::Command;
 
 fn chromium() -> Option<PathBuf> {
     let path = std::env::var_os("PATH")?;
-    for name in ["chromium", "chromium-browser", "google-chrome", "google-chrome-stable"] {
+    for name in [
+        "chromium",
+        "chromium-browser",
+        "google-chrome",
+        "google-chrome-stable",
+    ] {
         for dir in std::env::split_paths(&path) {
             let p = dir.join(name);
             if p.is_file() {
@@ -54,14 +59,31 @@ fn make_report(d: &Path) -> PathBuf {
     std::fs::create_dir_all(&imgs).unwrap();
     // Two sections of each tool, plus one whose file and sample names are markup.
     let picks = [
-        ("conventional/conv_001_dark_ra_5_11px.jpg", "conventional", "conv_001"),
-        ("conventional/conv_002_light_ra_6_22px.jpg", "conventional", "conv_002"),
+        (
+            "conventional/conv_001_dark_ra_5_11px.jpg",
+            "conventional",
+            "conv_001",
+        ),
+        (
+            "conventional/conv_002_light_ra_6_22px.jpg",
+            "conventional",
+            "conv_002",
+        ),
         ("modular/modu_001_dark_ra_2_64px.jpg", "modular", "modu_001"),
-        ("modular/modu_002_light_ra_2_58px.jpg", "modular", "modu_002"),
+        (
+            "modular/modu_002_light_ra_2_58px.jpg",
+            "modular",
+            "modu_002",
+        ),
     ];
     let mut manifest = String::from("path,tool,sample,um_per_px\n");
     for (src, tool, sample) in picks {
-        let name = Path::new(src).file_name().unwrap().to_str().unwrap().to_string();
+        let name = Path::new(src)
+            .file_name()
+            .unwrap()
+            .to_str()
+            .unwrap()
+            .to_string();
         std::fs::copy(fx.join(src), imgs.join(&name)).unwrap();
         manifest.push_str(&format!("{name},{tool},{sample},7.5\n"));
     }
@@ -88,7 +110,15 @@ fn make_report(d: &Path) -> PathBuf {
     assert!(o.status.success(), "{}", util::text(&o));
     let o = util::run_in(
         d,
-        &["compare", "out/scores.csv", "--json", "out/stats.json", "--resamples", "1000", "-q"],
+        &[
+            "compare",
+            "out/scores.csv",
+            "--json",
+            "out/stats.json",
+            "--resamples",
+            "1000",
+            "-q",
+        ],
     );
     assert!(o.status.success(), "{}", util::text(&o));
     // A validate history and a sweep table, hand-written in the formats the commands write.
@@ -114,7 +144,15 @@ fn make_report(d: &Path) -> PathBuf {
     .unwrap();
     let o = util::run_in(
         d,
-        &["report", "out/scores.csv", "out/stats.json", "out/validate", "out/sweep", "--out", "out/report.html"],
+        &[
+            "report",
+            "out/scores.csv",
+            "out/stats.json",
+            "out/validate",
+            "out/sweep",
+            "--out",
+            "out/report.html",
+        ],
     );
     assert!(o.status.success(), "{}", util::text(&o));
     out.join("report.html")
@@ -141,25 +179,49 @@ fn report_opens_in_headless_chromium_with_working_filter_and_no_errors() {
     let (dom, log) = browse(&chrome, &profile, &url, &["--dump-dom"]);
 
     // The page's script ran to its end, and nothing threw or logged.
-    assert!(dom.contains("id=\"js-status\" data-state=\"ok\""), "script did not run:\n{log}");
+    assert!(
+        dom.contains("id=\"js-status\" data-state=\"ok\""),
+        "script did not run:\n{log}"
+    );
     let console: Vec<&str> = log.lines().filter(|l| l.contains(":CONSOLE")).collect();
     assert!(console.is_empty(), "console messages: {console:?}");
     // The injected names stayed text: the title is untouched, the only script is the page's.
-    assert!(dom.contains("<title>cutface report</title>"), "title changed");
+    assert!(
+        dom.contains("<title>cutface report</title>"),
+        "title changed"
+    );
     assert_eq!(dom.matches("<script>").count(), 1);
     assert!(!dom.contains("<img src=\"x\""));
     assert!(dom.contains("&lt;script&gt;document.title='pwned'"));
     // Tables and figures.
-    for class in ["stats", "comparisons", "rates", "sweep", "validation", "hashes"] {
-        assert!(dom.contains(&format!("<table class=\"{class}\"")), "table {class} missing");
+    for class in [
+        "stats",
+        "comparisons",
+        "rates",
+        "sweep",
+        "validation",
+        "hashes",
+    ] {
+        assert!(
+            dom.contains(&format!("<table class=\"{class}\"")),
+            "table {class} missing"
+        );
     }
     // Figures: mean by group, one per failure mode compare reported, 2 sweep curves (force,
     // Ra_c), the validation misfit.
     let stats: serde_json::Value =
         serde_json::from_slice(&std::fs::read(d.path().join("out/stats.json")).unwrap()).unwrap();
     let modes = stats["failure"]["modes"].as_array().unwrap().len();
-    let titles: Vec<&str> = dom.split("aria-label=\"").skip(1).map(|s| &s[..s.find('"').unwrap()]).collect();
-    assert_eq!(titles.len(), 1 + modes + 2 + 1, "inline SVG figures: {titles:?}");
+    let titles: Vec<&str> = dom
+        .split("aria-label=\"")
+        .skip(1)
+        .map(|s| &s[..s.find('"').unwrap()])
+        .collect();
+    assert_eq!(
+        titles.len(),
+        1 + modes + 2 + 1,
+        "inline SVG figures: {titles:?}"
+    );
     assert_eq!(titles[0], "Mean Ra_c, tilt removed (µm) by group");
     // The filter from the query: 3 modular sections of 5 shown (2 copies + the hostile one).
     assert!(dom.contains("3 of 5 sections shown"), "filter count");
@@ -171,14 +233,22 @@ fn report_opens_in_headless_chromium_with_working_filter_and_no_errors() {
         assert_eq!(head.contains("hidden"), !modular, "card {head}");
     }
     // Sorting from the query: ascending Ra_c order of the shown cards.
-    let (dom2, _) = browse(&chrome, &profile, &format!("{url}&sort=asc"), &["--dump-dom"]);
+    let (dom2, _) = browse(
+        &chrome,
+        &profile,
+        &format!("{url}&sort=asc"),
+        &["--dump-dom"],
+    );
     let racs: Vec<f64> = dom2
         .split("data-rac=\"")
         .skip(1)
         .filter_map(|s| s[..s.find('"').unwrap()].parse().ok())
         .collect();
     assert_eq!(racs.len(), 5);
-    assert!(racs.windows(2).all(|w| w[0] <= w[1]), "not sorted: {racs:?}");
+    assert!(
+        racs.windows(2).all(|w| w[0] <= w[1]),
+        "not sorted: {racs:?}"
+    );
 
     // A screenshot to look at, kept under target/ (CARGO_TARGET_TMPDIR).
     let shot = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("report-screenshot.png");
@@ -187,7 +257,11 @@ fn report_opens_in_headless_chromium_with_working_filter_and_no_errors() {
         &chrome,
         &profile,
         &format!("file://{}", report.display()),
-        &[&format!("--screenshot={}", shot.display()), "--window-size=1200,2600", "--hide-scrollbars"],
+        &[
+            &format!("--screenshot={}", shot.display()),
+            "--window-size=1200,2600",
+            "--hide-scrollbars",
+        ],
     );
     let png = std::fs::read(&shot).unwrap_or_else(|_| panic!("no screenshot:\n{log}"));
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
