@@ -267,3 +267,65 @@ fn report_opens_in_headless_chromium_with_working_filter_and_no_errors() {
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     println!("screenshot: {}", shot.display());
 }
+
+/// Without a browser: `score --report` writes a page with one card per section and its
+/// overlays embedded; `report` refuses an input of no known kind and a non-HTML output, each
+/// with one line naming the file.
+#[test]
+fn score_report_flag_and_bad_report_inputs() {
+    let d = tempfile::tempdir().unwrap();
+    let fx = util::fixtures().join("sections");
+    let o = util::run_in(
+        d.path(),
+        &[
+            "score",
+            &fx.join("modular/modu_001_dark_ra_2_64px.jpg")
+                .display()
+                .to_string(),
+            &fx.join("modular/modu_002_light_ra_2_58px.jpg")
+                .display()
+                .to_string(),
+            "--out",
+            "s.csv",
+            "--overlays",
+            "ov",
+            "--report",
+            "r.html",
+            "--quiet",
+        ],
+    );
+    assert!(o.status.success(), "{}", util::text(&o));
+    let page = std::fs::read_to_string(d.path().join("r.html")).unwrap();
+    assert_eq!(page.matches("<figure class=\"card\"").count(), 2);
+    assert_eq!(
+        page.matches("data:image/png;base64,").count(),
+        2,
+        "thumbnails"
+    );
+    assert_eq!(
+        page.matches("data:image/jpeg;base64,").count(),
+        2,
+        "full size"
+    );
+    assert!(!page.contains("src=\"http") && !page.contains("href=\"http"));
+    // Provenance: both images and both overlays hashed.
+    let hashes = &page[page.find("class=\"hashes\"").unwrap()..];
+    assert_eq!(hashes.matches("<tr><td>").count(), 4, "{hashes}");
+
+    std::fs::write(d.path().join("other.csv"), "a,b\n1,2\n").unwrap();
+    let o = util::run_in(d.path(), &["report", "other.csv", "--out", "x.html"]);
+    assert_eq!(o.status.code(), Some(2), "{}", util::text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("other.csv") && err.contains("neither"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+    let o = util::run_in(d.path(), &["report", "s.csv", "--out", "x.txt"]);
+    assert_eq!(o.status.code(), Some(2), "{}", util::text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("x.txt"));
+    // An existing page is not replaced without --force.
+    let o = util::run_in(d.path(), &["report", "s.csv", "--out", "r.html"]);
+    assert_eq!(o.status.code(), Some(2), "{}", util::text(&o));
+    assert!(!d.path().join("x.html").exists());
+}
