@@ -5,7 +5,10 @@
 //! The system is first advanced (warm-up, 2 threads) until the blade is well into the stalk
 //! and bonds are breaking, then each timed repeat steps a copy of that state.
 //!
-//! The peer, Yade 2023 with CohFrict bonds (tests/bench/sim_yade.py), runs in the same bench
+//! The like-for-like peer is the box blade over two anvils in Yade 2023 and cutface
+//! (tests/bench/blade_yade.py, see [`blade_peer`]); it runs at the end, timing only.
+//!
+//! The earlier facet peer (BENCH_FACET_PEER=1), Yade 2023 with CohFrict bonds (tests/bench/sim_yade.py), runs in the same bench
 //! on the very same particle set and shear box: the bench writes the particles after
 //! `experiment::prepare` and the plates' triangles to a temp dir, Yade bonds neighbours at its first
 //! step, warms up once (1 thread, a shorter blade travel) and saves its state; each timed
@@ -117,6 +120,68 @@ fn num(m: &HashMap<String, String>, k: &str) -> f64 {
 fn fmt_rates(v: &[f64]) -> String {
     let v: Vec<String> = v.iter().map(|r| format!("{r:.2e}")).collect();
     format!("[{}]", v.join(", "))
+}
+
+/// The like-for-like peer, side by side: tests/bench/blade_yade.py on the box blade and two
+/// anvils (the same particles, bonds, dt and force-only bond law in Yade 2023 and cutface; a
+/// short loading run to read Yade's contact stiffnesses, then 2,000 steps per code, alternating
+/// Yade, cutface at 1, 2, 1, 2 threads). Needs `yade` on PATH and the release binary
+/// (`cargo build --release`); BENCH_YADE=none skips it.
+fn blade_peer() {
+    if std::env::var("BENCH_YADE").is_ok_and(|v| v == "none") {
+        println!("like-for-like peer: skipped (BENCH_YADE=none)");
+        return;
+    }
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let exe = root.join("target/release/cutface");
+    if !exe.is_file() {
+        println!("like-for-like peer: skipped (build the binary first: cargo build --release)");
+        return;
+    }
+    let out = root.join("target/blade-yade-sim");
+    println!("like-for-like peer (box blade, two anvils; tests/bench/blade_yade.py):");
+    match Command::new("python3")
+        .current_dir(&root)
+        .arg(root.join("tests/bench/blade_yade.py"))
+        .args([
+            "--out",
+            &out.to_string_lossy(),
+            "--cutface",
+            &exe.to_string_lossy(),
+        ])
+        .args([
+            "--strengths",
+            "3e5",
+            "--travel",
+            "0.6e-3",
+            "--timing-steps",
+            "2000",
+        ])
+        .output()
+    {
+        Ok(o) => {
+            let text = String::from_utf8_lossy(&o.stdout);
+            for l in text.lines() {
+                if l.starts_with("skipped")
+                    || l.contains("thread(s): Yade")
+                    || l.contains("interactions at the end")
+                    || l.starts_with("speed")
+                {
+                    println!("  {}", l.trim());
+                }
+            }
+            if !o.status.success() {
+                println!(
+                    "  the peer script failed: {}",
+                    String::from_utf8_lossy(&o.stderr)
+                        .lines()
+                        .last()
+                        .unwrap_or("")
+                );
+            }
+        }
+        Err(e) => println!("  cannot run python3: {e}"),
+    }
 }
 
 /// 1 and 2 threads while another process keeps one core busy (a shell busy loop, as a second
@@ -255,8 +320,15 @@ fn main() {
         prep.system.broken.len(),
         prep.system.walls[0].reaction.contacts
     );
-    // The peer: same particles, plates and dt; warmed up once, state saved.
-    let yade = find_yade();
+    // The facet-based peer of earlier rounds (the shear box's plates as 1,152 Yade facets): not
+    // like for like — Yade carries 50,000 candidate interactions there for 17,000 real ones —
+    // so only on request (BENCH_FACET_PEER=1). The like-for-like peer is the blade problem
+    // below.
+    let yade = if common::env_or::<f64>("BENCH_FACET_PEER", 0.0) != 0.0 {
+        find_yade()
+    } else {
+        None
+    };
     let yade_repeats = common::env_or::<f64>("BENCH_YADE_REPEATS", 3.0) as usize;
     // Yade runs ~10x slower here: fewer timed steps and a shorter warm-up keep the bench
     // within ~6 min (the blade is into the stalk either way; the cost per step is set by the
@@ -271,8 +343,9 @@ fn main() {
     let state_s = state.to_string_lossy().into_owned();
     let mut yade_ok = false;
     match &yade {
-        None => println!("yade not found: peer skipped"),
+        None => {}
         Some(y) => {
+            println!("facet peer (NOT like for like; see docs/performance.md):");
             let (pf, ff) = write_peer_inputs(&peer_start, &peer_dir);
             let t = Instant::now();
             match run_yade(
@@ -366,6 +439,7 @@ fn main() {
     println!("peak RSS {:.1} MB (target ≤ 100 MB)", common::peak_rss_mb());
     loaded(&prep.system, steps, repeats);
     scaling(&sf);
+    blade_peer();
     if yade_rates.iter().all(|v| !v.is_empty()) {
         let y1 = common::median(yade_rates[0].clone());
         let y2 = common::median(yade_rates[1].clone());
