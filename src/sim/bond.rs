@@ -238,16 +238,56 @@ pub fn bond_update(
 ) -> BondOutput {
     let d = e.x[1] - e.x[0];
     let dist = d.norm();
-    if dist.is_nan() || dist <= 0.0 {
-        // Coincident centres: no axis. Carry nothing rather than NaN; the finiteness check and
-        // the geometry validation catch how this came about.
+    if !has_axis(dist) {
         return BondOutput::default();
     }
-    let n = d * (1.0 / dist);
+    let g = advance(d, dist, 1.0 / dist, e.v, e.w, e.r, l, p, dt, s);
+    let (fs, mb) = (s.shear_force.norm(), s.bend_moment.norm());
+    finish(e.x[0], &g, fs, mb, l, p, criterion, viscous, s)
+}
+
+/// Whether a bond of axis length `dist` has an axis. Coincident centres have none: the bond
+/// carries nothing rather than NaN; the finiteness check and the geometry validation catch how
+/// this came about.
+#[inline(always)]
+fn has_axis(dist: f64) -> bool {
+    !(dist.is_nan() || dist <= 0.0)
+}
+
+/// What the middle of the update leaves for the failure check and the forces.
+#[derive(Debug, Clone, Copy, Default)]
+struct Kin {
+    n: Vec3,
+    vn: f64,
+    vt: Vec3,
+    wn: f64,
+    wb: Vec3,
+    ai: f64,
+    aj: f64,
+}
+
+/// The middle of [`bond_update`]: the frame rotation of the stored shear force and bending
+/// moment, the relative motion at the contact point and the increments, for the axis `d` of
+/// length `dist` (`inv` = 1/`dist`) between ends moving with velocities `v` and spins `w`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn advance(
+    d: Vec3,
+    dist: f64,
+    inv: f64,
+    v: [Vec3; 2],
+    w: [Vec3; 2],
+    r: [f64; 2],
+    l: &BondLink,
+    p: &BondParams,
+    dt: f64,
+    s: &mut BondState,
+) -> Kin {
+    let n = d * inv;
     // Carry the stored shear force and bending moment with the bond frame: rotate them by
     // the tilt of the axis plus the mean spin about it (first order, Yade ScGeom::rotate),
     // then drop any component along the new axis.
-    let theta = s.axis.cross(n) + n * (0.5 * (e.w[0] + e.w[1]).dot(n) * dt);
+    let theta = s.axis.cross(n) + n * (0.5 * (w[0] + w[1]).dot(n) * dt);
     let rot = |v: Vec3| -> Vec3 {
         let u = v + theta.cross(v);
         u - n * u.dot(n)
@@ -257,13 +297,13 @@ pub fn bond_update(
     s.axis = n;
 
     // Contact point midway in the gap: c = xᵢ + aᵢ·n = xⱼ − aⱼ·n.
-    let gap_half = 0.5 * (dist - e.r[0] - e.r[1]);
-    let (ai, aj) = (e.r[0] + gap_half, e.r[1] + gap_half);
+    let gap_half = 0.5 * (dist - r[0] - r[1]);
+    let (ai, aj) = (r[0] + gap_half, r[1] + gap_half);
     // Velocity of j's material relative to i's at c: vⱼ − vᵢ − (aⱼωⱼ + aᵢωᵢ) × n.
-    let v_rel = e.v[1] - e.v[0] - (e.w[1] * aj + e.w[0] * ai).cross(n);
+    let v_rel = v[1] - v[0] - (w[1] * aj + w[0] * ai).cross(n);
     let vn = v_rel.dot(n);
     let vt = v_rel - n * vn;
-    let w_rel = e.w[1] - e.w[0];
+    let w_rel = w[1] - w[0];
     let wn = w_rel.dot(n);
     let wb = w_rel - n * wn;
 
@@ -272,13 +312,37 @@ pub fn bond_update(
     s.shear_force += vt * (ks_a * dt);
     s.twist_moment += ks_j * wn * dt;
     s.bend_moment += wb * (kn_i * dt);
+    Kin {
+        n,
+        vn,
+        vt,
+        wn,
+        wb,
+        ai,
+        aj,
+    }
+}
 
+/// The end of [`bond_update`]: failure against the strengths (with `fs` = |Fs| and `mb` =
+/// |Mb| of the updated state), else the force and the torques; `x0` is particle i's centre.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn finish(
+    x0: Vec3,
+    g: &Kin,
+    fs: f64,
+    mb: f64,
+    l: &BondLink,
+    p: &BondParams,
+    criterion: BreakCriterion,
+    viscous: bool,
+    s: &mut BondState,
+) -> BondOutput {
     // σ·A = Fn + |Mb|·R·A/I = Fn + 4|Mb|/R and τ·A = |Fs| + 2|Mt|/R, compared with σc·A, τc·A.
     let area = std::f64::consts::PI * l.radius * l.radius;
-    let fs = s.shear_force.norm();
     let (sig_a, tau_a) = match criterion {
         BreakCriterion::Stress => (
-            s.normal_force + 4.0 * s.bend_moment.norm() * l.inv_radius,
+            s.normal_force + 4.0 * mb * l.inv_radius,
             fs + 2.0 * s.twist_moment.abs() * l.inv_radius,
         ),
         BreakCriterion::Force => (s.normal_force, fs),
@@ -293,24 +357,25 @@ pub fn bond_update(
         s.intact = false;
         return BondOutput {
             broke: Some((mode, sig_a / area, tau_a / area)),
-            centre: e.x[0] + n * ai,
+            centre: x0 + g.n * g.ai,
             ..BondOutput::default()
         };
     }
 
+    let n = g.n;
     let mut force = n * s.normal_force + s.shear_force;
     let mut moment = n * s.twist_moment + s.bend_moment;
     if viscous {
         let [cn, cs, ct, cb] = l.damping;
-        force += n * (cn * vn) + vt * cs;
-        moment += n * (ct * wn) + wb * cb;
+        force += n * (cn * g.vn) + g.vt * cs;
+        moment += n * (ct * g.wn) + g.wb * cb;
     }
     // Torques of the force at c: (c − xᵢ) × F = aᵢ n × F, (c − xⱼ) × (−F) = aⱼ n × F.
     let nf = n.cross(force);
     BondOutput {
         force,
-        torque_i: nf * ai + moment,
-        torque_j: nf * aj - moment,
+        torque_i: nf * g.ai + moment,
+        torque_j: nf * g.aj - moment,
         broke: None,
         centre: Vec3::ZERO,
     }
@@ -332,23 +397,11 @@ pub struct BondParticles<'a> {
 /// Bonds per batch of [`update_bonds`]: the batch's scratch (a few kB) stays in L1.
 const BATCH: usize = 64;
 
-/// What the middle of the update leaves for the failure check and the forces.
-#[derive(Debug, Clone, Copy, Default)]
-struct Kin {
-    n: Vec3,
-    vn: f64,
-    vt: Vec3,
-    wn: f64,
-    wb: Vec3,
-    ai: f64,
-    aj: f64,
-}
-
 /// [`bond_update`] for every bond of `links`/`states` (same order), calling
 /// `emit(k, out, state)` once per bond in ascending `k` with its state after the update (a
 /// broken bond gets the zero output).
 ///
-/// The same arithmetic as [`bond_update`], operation for operation (results are bitwise
+/// The same steps as [`bond_update`] (the same `advance` and `finish`, so results are bitwise
 /// equal; the test below holds it to that), but done in phases over batches of bonds: the
 /// square roots and the division — on one bond's critical path they are most of its latency —
 /// run as short independent loops the compiler vectorises, and the long middle of the update
@@ -389,48 +442,27 @@ pub fn update_bonds<F: FnMut(usize, &BondOutput, &BondState)>(
             dist[k] = d2[k].sqrt();
             inv[k] = 1.0 / dist[k];
         }
-        // 3. Frame rotation of the stored shear force and bending moment, the relative
-        //    motion at the contact point, the increments; the squared norms for step 4.
+        // 3. The middle of the update; the squared norms for step 4.
         for k in 0..m {
             let s = &mut ss[k];
-            live[k] = s.intact && !(dist[k].is_nan() || dist[k] <= 0.0);
+            live[k] = s.intact && has_axis(dist[k]);
             if !live[k] {
                 continue;
             }
             let l = &ls[k];
             let (a, b) = (l.i as usize, l.j as usize);
-            let (w0, w1) = (p.omega[a], p.omega[b]);
-            let n = d[k] * inv[k];
-            let theta = s.axis.cross(n) + n * (0.5 * (w0 + w1).dot(n) * dt);
-            let rot = |v: Vec3| -> Vec3 {
-                let u = v + theta.cross(v);
-                u - n * u.dot(n)
-            };
-            s.shear_force = rot(s.shear_force);
-            s.bend_moment = rot(s.bend_moment);
-            s.axis = n;
-            let gap_half = 0.5 * (dist[k] - p.radius[a] - p.radius[b]);
-            let (ai, aj) = (p.radius[a] + gap_half, p.radius[b] + gap_half);
-            let v_rel = p.vel[b] - p.vel[a] - (w1 * aj + w0 * ai).cross(n);
-            let vn = v_rel.dot(n);
-            let vt = v_rel - n * vn;
-            let w_rel = w1 - w0;
-            let wn = w_rel.dot(n);
-            let wb = w_rel - n * wn;
-            let (kn_a, ks_a, ks_j, kn_i) = bond_stiffness(l.radius, &params[l.class as usize]);
-            s.normal_force += kn_a * vn * dt;
-            s.shear_force += vt * (ks_a * dt);
-            s.twist_moment += ks_j * wn * dt;
-            s.bend_moment += wb * (kn_i * dt);
-            kin[k] = Kin {
-                n,
-                vn,
-                vt,
-                wn,
-                wb,
-                ai,
-                aj,
-            };
+            kin[k] = advance(
+                d[k],
+                dist[k],
+                inv[k],
+                [p.vel[a], p.vel[b]],
+                [p.omega[a], p.omega[b]],
+                [p.radius[a], p.radius[b]],
+                l,
+                &params[l.class as usize],
+                dt,
+                s,
+            );
             fs[k] = s.shear_force.norm2();
             mb[k] = s.bend_moment.norm2();
         }
@@ -441,59 +473,23 @@ pub fn update_bonds<F: FnMut(usize, &BondOutput, &BondState)>(
         }
         // 5. Failure, forces and torques.
         for k in 0..m {
-            if !live[k] {
-                emit(start + k, &BondOutput::default(), &ss[k]);
-                continue;
-            }
-            let (l, s, g) = (&ls[k], &mut ss[k], &kin[k]);
-            let pp = &params[l.class as usize];
-            let area = std::f64::consts::PI * l.radius * l.radius;
-            let (sig_a, tau_a) = match criterion {
-                BreakCriterion::Stress => (
-                    s.normal_force + 4.0 * mb[k] * l.inv_radius,
-                    fs[k] + 2.0 * s.twist_moment.abs() * l.inv_radius,
-                ),
-                BreakCriterion::Force => (s.normal_force, fs[k]),
+            let out = if live[k] {
+                let l = &ls[k];
+                finish(
+                    p.pos[l.i as usize],
+                    &kin[k],
+                    fs[k],
+                    mb[k],
+                    l,
+                    &params[l.class as usize],
+                    criterion,
+                    viscous,
+                    &mut ss[k],
+                )
+            } else {
+                BondOutput::default()
             };
-            let (lim_n, lim_s) = (pp.normal_strength_pa * area, pp.shear_strength_pa * area);
-            if sig_a >= lim_n || tau_a >= lim_s {
-                let mode = if sig_a / lim_n >= tau_a / lim_s {
-                    BreakMode::Tensile
-                } else {
-                    BreakMode::Shear
-                };
-                s.intact = false;
-                emit(
-                    start + k,
-                    &BondOutput {
-                        broke: Some((mode, sig_a / area, tau_a / area)),
-                        centre: p.pos[l.i as usize] + g.n * g.ai,
-                        ..BondOutput::default()
-                    },
-                    s,
-                );
-                continue;
-            }
-            let n = g.n;
-            let mut force = n * s.normal_force + s.shear_force;
-            let mut moment = n * s.twist_moment + s.bend_moment;
-            if viscous {
-                let [cn, cs, ct, cb] = l.damping;
-                force += n * (cn * g.vn) + g.vt * cs;
-                moment += n * (ct * g.wn) + g.wb * cb;
-            }
-            let nf = n.cross(force);
-            emit(
-                start + k,
-                &BondOutput {
-                    force,
-                    torque_i: nf * g.ai + moment,
-                    torque_j: nf * g.aj - moment,
-                    broke: None,
-                    centre: Vec3::ZERO,
-                },
-                s,
-            );
+            emit(start + k, &out, &ss[k]);
         }
         start += m;
     }
