@@ -35,3 +35,25 @@ pub fn rss_mb() -> f64 {
         .and_then(|v| v.parse::<f64>().ok())
         .map_or(f64::NAN, |kb| kb / 1024.0)
 }
+
+/// Runs this build's `cutface` with `args` under `/usr/bin/time -f %M -o time_file` and
+/// returns its output and its peak resident set, MB.
+pub fn cutface_peak_mb(
+    args: &[&std::ffi::OsStr],
+    time_file: &std::path::Path,
+) -> (std::process::Output, f64) {
+    let o = std::process::Command::new("/usr/bin/time")
+        .args(["-f", "%M", "-o"])
+        .arg(time_file)
+        .arg(env!("CARGO_BIN_EXE_cutface"))
+        .args(args)
+        .output()
+        .expect("run /usr/bin/time cutface");
+    let kb: f64 = std::fs::read_to_string(time_file)
+        .expect("/usr/bin/time's output")
+        .lines()
+        .last()
+        .and_then(|l| l.trim().parse().ok())
+        .expect("a peak in KB on the time file's last line");
+    (o, kb / 1024.0)
+}

@@ -78,32 +78,26 @@ fn render_peak_mb(dump: &std::path::Path) -> f64 {
         "{}.csv",
         dump.file_stem().unwrap().to_string_lossy()
     ));
-    let o = std::process::Command::new("/usr/bin/time")
-        .args(["-f", "%M", "-o"])
-        .arg(&tfile)
-        .arg(env!("CARGO_BIN_EXE_cutface"))
-        .arg("render")
-        .arg(dump)
-        .args(["--timestep", "all", "--force", "--images"])
-        .arg(&imgs)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .expect("run /usr/bin/time cutface render");
+    let (o, mb) = common::cutface_peak_mb(
+        &[
+            "render".as_ref(),
+            dump.as_os_str(),
+            "--timestep".as_ref(),
+            "all".as_ref(),
+            "--force".as_ref(),
+            "--images".as_ref(),
+            imgs.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ],
+        &tfile,
+    );
     assert!(
         o.status.code() != Some(101),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    let kb: f64 = std::fs::read_to_string(&tfile)
-        .unwrap()
-        .lines()
-        .last()
-        .unwrap()
-        .trim()
-        .parse()
-        .unwrap();
-    kb / 1024.0
+    mb
 }
 
 fn ms(f: &mut dyn FnMut()) -> f64 {

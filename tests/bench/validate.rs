@@ -17,7 +17,6 @@ use cutface::model::{parse_effects_toml, ModelSpec};
 use cutface::validate::synth::{self, Design};
 use cutface::validate::{validate, Dataset, Options, Roles};
 use std::path::Path;
-use std::process::Command;
 use std::time::Instant;
 
 /// `bench.csv` repeated (samples renamed `c<k>_<n>`) until it is at least `mb` MB; returns
@@ -54,32 +53,15 @@ fn validate_peak(table: &Path, extra: &[&str]) -> (f64, f64, String) {
     let out = dir.join("out");
     let _ = std::fs::remove_dir_all(&out);
     let t0 = Instant::now();
-    let o = Command::new("/usr/bin/time")
-        .args(["-f", "%M", "-o"])
-        .arg(&tfile)
-        .arg(env!("CARGO_BIN_EXE_cutface"))
-        .args(["validate", "--measured"])
-        .arg(table)
-        .args(["--no-plots", "--no-history", "--json", "--out"])
-        .arg(&out)
-        .args(extra)
-        .output()
-        .expect("run /usr/bin/time cutface");
+    let mut args: Vec<&std::ffi::OsStr> = vec!["validate".as_ref(), "--measured".as_ref()];
+    args.push(table.as_os_str());
+    args.extend(["--no-plots", "--no-history", "--json", "--out"].map(std::ffi::OsStr::new));
+    args.push(out.as_os_str());
+    args.extend(extra.iter().map(std::ffi::OsStr::new));
+    let (o, mb) = common::cutface_peak_mb(&args, &tfile);
     let wall = t0.elapsed().as_secs_f64();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let kb: f64 = std::fs::read_to_string(&tfile)
-        .unwrap()
-        .lines()
-        .last()
-        .unwrap()
-        .trim()
-        .parse()
-        .unwrap();
-    (
-        kb / 1024.0,
-        wall,
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-    )
+    (mb, wall, String::from_utf8_lossy(&o.stdout).into_owned())
 }
 
 const USER_EFFECTS: &str = r#"
