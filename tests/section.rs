@@ -802,13 +802,10 @@ fn issue_one(
     let mut p = Params::default();
     if truth_crop {
         let (x0, x1) = s.truth.eval_x;
-        let rows: Vec<f64> = s.truth.top_rows[x0 as usize..x1 as usize]
-            .iter()
-            .flatten()
-            .copied()
-            .collect();
-        let top = rows.iter().cloned().fold(f64::INFINITY, f64::min);
-        let bot = rows.iter().cloned().fold(0.0, f64::max);
+        let (top, bot) = s
+            .truth
+            .face_rows(x0 as usize, x1 as usize)
+            .expect("stalk in the evaluated columns");
         p.crop = section::CropMode::Fixed(section::CropBox {
             x0,
             y0: (top - 48.0).max(0.0) as u32,

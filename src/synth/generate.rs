@@ -237,6 +237,14 @@ impl Truth {
             .collect();
         v.filter(|v| !v.is_empty()).map(|v| ra_c(&v))
     }
+    /// The rows (px, down) of the face's highest and lowest point over columns `[x0, x1)`, for
+    /// a crop box made from the truth; `None` if no column there has stalk.
+    pub fn face_rows(&self, x0: usize, x1: usize) -> Option<(f64, f64)> {
+        let rows = self.top_rows.get(x0..x1)?.iter().flatten();
+        let top = rows.clone().cloned().fold(f64::INFINITY, f64::min);
+        let bot = rows.cloned().fold(0.0, f64::max);
+        top.is_finite().then_some((top, bot))
+    }
 }
 
 /// A generated section: the photo and its truth.
