@@ -167,6 +167,44 @@ pub fn srgb_to_lab(r: f32, g: f32, b: f32) -> [f32; 3] {
     [116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz)]
 }
 
+/// `srgb_to_lab` of every pixel of three rows, into `out` — the same arithmetic in the same
+/// order (so the same bits), eight pixels at a time so that the matrix and the cube roots run
+/// in vector registers (the table look-ups stay scalar).
+pub fn srgb_to_lab_row(r: &[f32], g: &[f32], b: &[f32], out: &mut [[f32; 3]]) {
+    const L: usize = 8;
+    const WX: f32 = 1.0 / 0.950_47;
+    const WZ: f32 = 1.0 / 1.088_83;
+    let n = out.len().min(r.len()).min(g.len()).min(b.len());
+    let lut = linear_lut();
+    let blocks = n / L;
+    for k in 0..blocks {
+        let o = k * L;
+        let (mut lr, mut lg, mut lb) = ([0f32; L], [0f32; L], [0f32; L]);
+        for i in 0..L {
+            lr[i] = lin(lut, r[o + i]);
+            lg[i] = lin(lut, g[o + i]);
+            lb[i] = lin(lut, b[o + i]);
+        }
+        let (mut fx, mut fy, mut fz) = ([0f32; L], [0f32; L], [0f32; L]);
+        for i in 0..L {
+            let (r, g, b) = (lr[i], lg[i], lb[i]);
+            fx[i] = lab_f((0.412_456_4 * WX) * r + (0.357_576_1 * WX) * g + (0.180_437_5 * WX) * b);
+            fy[i] = lab_f(0.212_672_9 * r + 0.715_152_2 * g + 0.072_175 * b);
+            fz[i] = lab_f((0.019_333_9 * WZ) * r + (0.119_192 * WZ) * g + (0.950_304_1 * WZ) * b);
+        }
+        for i in 0..L {
+            out[o + i] = [
+                116.0 * fy[i] - 16.0,
+                500.0 * (fx[i] - fy[i]),
+                200.0 * (fy[i] - fz[i]),
+            ];
+        }
+    }
+    for i in blocks * L..n {
+        out[i] = srgb_to_lab(r[i], g[i], b[i]);
+    }
+}
+
 /// HSV of an RGB colour (0–255): H in [0, 180), S and V in [0, 255] (OpenCV 8-bit scales).
 #[inline]
 pub fn rgb_to_hsv(r: f32, g: f32, b: f32) -> [f32; 3] {
@@ -212,8 +250,30 @@ pub fn convert(rgb: &Rgb, channel: Channel, bg_lab: [f32; 3]) -> Plane {
     let mut out = vec![0f32; w * h];
     out.par_chunks_mut(w).enumerate().for_each(|(y, o)| {
         let (r, g, b) = (rgb.r.row(y), rgb.g.row(y), rgb.b.row(y));
-        for x in 0..w {
-            o[x] = pixel_value(channel, r[x], g[x], b[x], bg_lab);
+        let lab_of = |f: &dyn Fn([f32; 3]) -> f32, o: &mut [f32]| {
+            let mut lab = vec![[0f32; 3]; w];
+            srgb_to_lab_row(r, g, b, &mut lab);
+            for (o, l) in o.iter_mut().zip(&lab) {
+                *o = f(*l);
+            }
+        };
+        match channel {
+            // The same expressions as `pixel_value`, on a row converted at once.
+            Channel::LabL => lab_of(&|l| l[0] * 2.55, o),
+            Channel::LabA => lab_of(&|l| l[1] + 128.0, o),
+            Channel::LabB => lab_of(&|l| l[2] + 128.0, o),
+            Channel::DeltaE => lab_of(
+                &|l| {
+                    let (dl, da, db) = (l[0] - bg_lab[0], l[1] - bg_lab[1], l[2] - bg_lab[2]);
+                    (dl * dl + da * da + db * db).sqrt() * 2.55
+                },
+                o,
+            ),
+            _ => {
+                for x in 0..w {
+                    o[x] = pixel_value(channel, r[x], g[x], b[x], bg_lab);
+                }
+            }
         }
     });
     Plane {
@@ -223,19 +283,82 @@ pub fn convert(rgb: &Rgb, channel: Channel, bg_lab: [f32; 3]) -> Plane {
     }
 }
 
+/// `v.round().clamp(0.0, 255.0) as u8` (round half away from zero, saturating, NaN → 0) without
+/// the libm call `round` costs on baseline x86-64: truncation and the fraction are exact for
+/// 0 ≤ v < 255, so the result is the same for every f32.
+#[inline]
+pub fn round_u8(v: f32) -> u8 {
+    if !(v > 0.0) {
+        0
+    } else if v >= 255.0 {
+        255
+    } else {
+        let i = v as u32;
+        (i + ((v - i as f32) >= 0.5) as u32) as u8
+    }
+}
+
 /// Quantises a channel plane to 8 bits (rounded, saturated at 0 and 255).
 pub fn quantise(p: &Plane) -> GrayImage {
-    let data = p
-        .data
-        .iter()
-        .map(|v| v.round().clamp(0.0, 255.0) as u8)
-        .collect();
+    let data = p.data.iter().map(|v| round_u8(*v)).collect();
     GrayImage::from_raw(p.width as u32, p.height as u32, data).expect("size matches")
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The eight-at-a-time row conversion gives the scalar conversion's bits, on every grey
+    /// level's fractions, saturated values and a tail shorter than a block.
+    /// `round_u8` is `round().clamp(0, 255) as u8` on every f32 between −2 and 258 in steps
+    /// of 2⁻¹⁰, at the halves and their neighbours, and on NaN and the infinities.
+    #[test]
+    fn round_u8_is_the_libm_expression() {
+        let want = |v: f32| v.round().clamp(0.0, 255.0) as u8;
+        let mut vals: Vec<f32> = (-2048..(258 * 1024)).map(|k| k as f32 / 1024.0).collect();
+        for k in 0..256 {
+            let h = k as f32 + 0.5;
+            vals.extend([
+                h,
+                f32::from_bits(h.to_bits() - 1),
+                f32::from_bits(h.to_bits() + 1),
+            ]);
+        }
+        vals.extend([
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -0.0,
+            0.49999997,
+            254.5,
+        ]);
+        for v in vals {
+            assert_eq!(round_u8(v), want(v), "v = {v:e}");
+        }
+    }
+
+    #[test]
+    fn lab_row_is_bitwise_the_scalar_conversion() {
+        let n = 4099;
+        let v = |i: usize, k: usize| ((i * (7 + 3 * k)) % 4200) as f32 * 0.0625 - 5.0;
+        let (r, g, b): (Vec<f32>, Vec<f32>, Vec<f32>) = (
+            (0..n).map(|i| v(i, 0)).collect(),
+            (0..n).map(|i| v(i, 1)).collect(),
+            (0..n).map(|i| v(i, 2)).collect(),
+        );
+        let mut out = vec![[0f32; 3]; n];
+        srgb_to_lab_row(&r, &g, &b, &mut out);
+        for i in 0..n {
+            let want = srgb_to_lab(r[i], g[i], b[i]);
+            for c in 0..3 {
+                assert_eq!(
+                    out[i][c].to_bits(),
+                    want[c].to_bits(),
+                    "pixel {i} channel {c}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn reference_colours() {

@@ -182,18 +182,28 @@ fn median(v: &mut [f32]) -> f32 {
 }
 
 fn median_lab(lab: &[[f32; 3]], take: impl Fn(usize) -> bool) -> Option<[f32; 3]> {
-    let mut ch: [Vec<f32>; 3] = Default::default();
+    // Keys ordered as `f32::total_cmp` orders the values (integer compares select faster), the
+    // transform its own inverse: the same median element as `median`.
+    let key = |v: f32| {
+        let k = v.to_bits() as i32;
+        k ^ ((((k >> 31) as u32) >> 1) as i32)
+    };
+    let mut ch: [Vec<i32>; 3] = Default::default();
     for (i, l) in lab.iter().enumerate() {
         if take(i) {
             for c in 0..3 {
-                ch[c].push(l[c]);
+                ch[c].push(key(l[c]));
             }
         }
     }
     if ch[0].is_empty() {
         return None;
     }
-    Some([median(&mut ch[0]), median(&mut ch[1]), median(&mut ch[2])])
+    let med = |v: &mut Vec<i32>| {
+        let m = v.len() / 2;
+        f32::from_bits(key(f32::from_bits(*v.select_nth_unstable(m).1 as u32)) as u32)
+    };
+    Some([med(&mut ch[0]), med(&mut ch[1]), med(&mut ch[2])])
 }
 
 fn delta_e_mask(lab: &[[f32; 3]], w: u32, h: u32, bg: [f32; 3]) -> (GrayImage, Vec<f32>) {
@@ -205,7 +215,7 @@ fn delta_e_mask(lab: &[[f32; 3]], w: u32, h: u32, bg: [f32; 3]) -> (GrayImage, V
         w,
         h,
         de.iter()
-            .map(|v| (v * 2.55).round().clamp(0.0, 255.0) as u8)
+            .map(|v| super::colour::round_u8(v * 2.55))
             .collect(),
     )
     .expect("size");
@@ -299,9 +309,8 @@ pub fn coarse_with(pix: &Pixels, p: &CropParams, ff: &FlatFieldParams) -> Result
 /// Steps 2–4 on the reduced frame `small` (`factor` full-resolution px per pixel).
 fn segment_small(small: &Rgb, factor: u32, p: &CropParams) -> Result<Coarse> {
     let (cw, ch) = (small.width() as u32, small.height() as u32);
-    let lab: Vec<[f32; 3]> = (0..small.r.data.len())
-        .map(|i| srgb_to_lab(small.r.data[i], small.g.data[i], small.b.data[i]))
-        .collect();
+    let mut lab = vec![[0f32; 3]; small.r.data.len()];
+    super::colour::srgb_to_lab_row(&small.r.data, &small.g.data, &small.b.data, &mut lab);
     // Plate colour from the top, left and right borders (2 coarse px thick, bottom 10 % excluded).
     let border = |i: usize| {
         let (x, y) = ((i as u32) % cw, (i as u32) / cw);
@@ -438,23 +447,7 @@ fn segment_small(small: &Rgb, factor: u32, p: &CropParams) -> Result<Coarse> {
 /// overlap by half). A photographed stalk is one region (fragments, dust and scale bars are far
 /// narrower); a rendered uncut stalk whose particle layers leave gaps is several.
 fn bands(mask: &GrayImage) -> Option<Error> {
-    use imageproc::region_labelling::{connected_components, Connectivity};
-    let lab = connected_components(mask, Connectivity::Eight, Luma([0u8]));
-    // Bounding box per label (labels run 1..=n): x0, y0, x1, y1; empty labels keep x0 > x1.
-    let n = lab.as_raw().iter().copied().max().unwrap_or(0) as usize;
-    let mut boxes = vec![(u32::MAX, u32::MAX, 0u32, 0u32); n + 1];
-    for (x, y, l) in lab.enumerate_pixels() {
-        let l = l.0[0] as usize;
-        if l == 0 {
-            continue;
-        }
-        let b = &mut boxes[l];
-        b.0 = b.0.min(x);
-        b.1 = b.1.min(y);
-        b.2 = b.2.max(x);
-        b.3 = b.3.max(y);
-    }
-    let boxes: Vec<(u32, u32, u32, u32)> = boxes.into_iter().filter(|b| b.0 <= b.2).collect();
+    let boxes = super::morph::component_boxes(mask);
     let widest = boxes.iter().map(|b| b.2 - b.0 + 1).max()?;
     let mut wide: Vec<(u32, u32, u32, u32)> = boxes
         .into_iter()
@@ -568,6 +561,25 @@ pub fn top_band_background(rgb: &Rgb) -> [f32; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The integer-key median is `median` (total order) per channel, negatives and −0 included.
+    #[test]
+    fn median_lab_keys_give_the_float_median() {
+        let lab: Vec<[f32; 3]> = (0..1001)
+            .map(|i| {
+                let x = ((i * 7919) % 1001) as f32 - 500.25;
+                [x, -x * 0.5, if i % 3 == 0 { -0.0 } else { x.sin() }]
+            })
+            .collect();
+        let got = median_lab(&lab, |i| i % 4 != 1).unwrap();
+        for c in 0..3 {
+            let mut v: Vec<f32> = (0..lab.len())
+                .filter(|i| i % 4 != 1)
+                .map(|i| lab[i][c])
+                .collect();
+            assert_eq!(got[c].to_bits(), median(&mut v).to_bits(), "channel {c}");
+        }
+    }
 
     #[test]
     fn stacked_bands_are_named_and_one_stalk_is_not() {

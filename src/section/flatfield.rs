@@ -16,7 +16,7 @@
 //! The correction is applied only when the fitted gain varies by more than `min_ramp` over the
 //! frame, so an evenly lit photo goes through the study's pipeline unchanged.
 
-use super::plane::{Plane, Rgb};
+use super::plane::Rgb;
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the flat-field correction.
@@ -134,19 +134,22 @@ impl Gain {
         let us: Vec<f64> = (0..w)
             .map(|i| self.uv(x0 as f64 + (i as u32 * step) as f64 + half, 0.0).0)
             .collect();
-        let fix = |p: &mut Plane| {
-            p.data.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
+        // The gain once per pixel, for the three planes a row at a time.
+        let Rgb { r, g, b } = rgb;
+        r.data
+            .par_chunks_mut(w)
+            .zip(g.data.par_chunks_mut(w))
+            .zip(b.data.par_chunks_mut(w))
+            .enumerate()
+            .for_each(|(j, ((rr, gr), br))| {
                 let c = &rows[j];
-                for (x, v) in row.iter_mut().enumerate() {
-                    let u = us[x];
-                    let g = c.iter().rev().fold(0.0, |acc, k| acc * u + k);
-                    *v /= g.max(0.05) as f32;
+                for (x, u) in us.iter().enumerate() {
+                    let k = c.iter().rev().fold(0.0, |acc, k| acc * u + k).max(0.05) as f32;
+                    rr[x] /= k;
+                    gr[x] /= k;
+                    br[x] /= k;
                 }
             });
-        };
-        fix(&mut rgb.r);
-        fix(&mut rgb.g);
-        fix(&mut rgb.b);
     }
 }
 
@@ -293,6 +296,7 @@ pub fn fit(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::section::plane::Plane;
 
     #[test]
     fn recovers_a_ramp_times_vignetting_and_flattens_it() {

@@ -210,6 +210,30 @@ pub fn keep_stalk(mask: &GrayImage) -> Result<GrayImage> {
     Ok(GrayImage::from_raw(w as u32, h as u32, out).expect("size"))
 }
 
+/// The bounding box `(x0, y0, x1, y1)` (inclusive) of every 8-connected foreground component
+/// of `mask`, in the raster order of each component's first pixel. Run-length labelling, as
+/// `keep_stalk`.
+pub fn component_boxes(mask: &GrayImage) -> Vec<(u32, u32, u32, u32)> {
+    let (w, h) = (mask.width() as usize, mask.height() as usize);
+    let (rs, first) = runs(mask.as_raw(), w, h, true);
+    let root = label_runs(&rs, &first, true);
+    let mut slot = vec![usize::MAX; rs.len()];
+    let mut boxes: Vec<(u32, u32, u32, u32)> = Vec::new();
+    for (k, &(y, a, b)) in rs.iter().enumerate() {
+        let r = root[k];
+        if slot[r] == usize::MAX {
+            slot[r] = boxes.len();
+            boxes.push((u32::MAX, u32::MAX, 0, 0));
+        }
+        let bx = &mut boxes[slot[r]];
+        bx.0 = bx.0.min(a as u32);
+        bx.1 = bx.1.min(y as u32);
+        bx.2 = bx.2.max(b as u32 - 1);
+        bx.3 = bx.3.max(y as u32);
+    }
+    boxes
+}
+
 /// Fills holes: background regions (4-connected) that do not touch the image border.
 pub fn fill_holes(mask: &GrayImage) -> GrayImage {
     let (w, h) = (mask.width() as usize, mask.height() as usize);
@@ -241,6 +265,45 @@ pub fn enhance(mask: &GrayImage, p: &MorphParams) -> Result<GrayImage> {
 mod tests {
     use super::*;
     use image::Luma;
+
+    /// The boxes agree with imageproc's 8-connected labelling (the reference) on a pseudo-random
+    /// mask, and by hand on a small one: two diagonal-touching pixels are one component.
+    #[test]
+    fn component_boxes_match_imageproc_labelling() {
+        let m = img(&["#..##", ".#..#", ".....", "##..#"]);
+        let mut b = component_boxes(&m);
+        b.sort();
+        assert_eq!(
+            b,
+            vec![(0, 0, 1, 1), (0, 3, 1, 3), (3, 0, 4, 1), (4, 3, 4, 3)]
+        );
+        let mut state = 12345u64;
+        let big = GrayImage::from_fn(97, 61, |_, _| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            Luma([if (state >> 33) % 5 < 2 { 255 } else { 0 }])
+        });
+        let lab = imageproc::region_labelling::connected_components(
+            &big,
+            imageproc::region_labelling::Connectivity::Eight,
+            Luma([0u8]),
+        );
+        let n = lab.as_raw().iter().copied().max().unwrap() as usize;
+        let mut want = vec![(u32::MAX, u32::MAX, 0u32, 0u32); n + 1];
+        for (x, y, l) in lab.enumerate_pixels() {
+            let w = &mut want[l.0[0] as usize];
+            if l.0[0] != 0 {
+                *w = (w.0.min(x), w.1.min(y), w.2.max(x), w.3.max(y));
+            }
+        }
+        let mut want: Vec<_> = want.into_iter().skip(1).collect();
+        want.sort();
+        let mut got = component_boxes(&big);
+        got.sort();
+        assert!(n > 50, "the mask has many components ({n})");
+        assert_eq!(got, want);
+    }
 
     fn img(rows: &[&str]) -> GrayImage {
         let h = rows.len() as u32;

@@ -823,10 +823,11 @@ fn main() {
         println!(
             "throughput ratio cutface / OpenCV: {ratio2:.2}× at --threads 2 ({}), {:.2}× at \
              --threads 1 ({}) — median of per-round ratios, the peer timed in its own loop; \
-             target ≥ 3× at 2 threads: {}",
+             target ≥ 2× at 2 threads with the robust stages (issue 13): {}; issue 2's ≥ 3×: {}",
             rng(&r2),
             median(&r1),
             rng(&r1),
+            if ratio2 >= 2.0 { "MET" } else { "NOT MET" },
             if ratio2 >= 3.0 { "MET" } else { "NOT MET" }
         );
         let cpu_ratio = cpu_ms(&py, true) / cpu_ms(&c1, false);
