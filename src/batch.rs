@@ -131,7 +131,7 @@ impl Walk<'_> {
                     self.failed(
                         p,
                         format!(
-                            "symbolic link leads out of the folder (to {}); --follow-links                              follows it",
+                            "symbolic link leads out of the folder (to {}); --follow-links follows it",
                             c.display()
                         ),
                     );

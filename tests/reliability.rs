@@ -279,7 +279,7 @@ fn link_loops_end_and_links_out_of_the_tree_are_reported() {
     let (st, err) = status_of("out");
     assert_eq!(st, "failed");
     assert!(
-        err.contains("leads out of the folder") && err.contains("--follow-links"),
+        err.contains("leads out of the folder") && err.contains("--follow-links follows it"),
         "{err}"
     );
     // `up` leads out of the tree (to the temp dir), the loop ends in a broken/looping link.

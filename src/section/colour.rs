@@ -121,7 +121,8 @@ fn linear_lut() -> &'static [f32; LUT_N] {
 #[inline]
 fn lin(lut: &[f32; LUT_N], v: f32) -> f32 {
     let t = v.clamp(0.0, 255.0) * 16.0;
-    let i = t as usize;
+    // t ≤ 4080, so the `min` never binds; it lets the compiler drop the bounds checks.
+    let i = (t as usize).min(LUT_N - 2);
     let f = t - i as f32;
     lut[i] + f * (lut[i + 1] - lut[i])
 }
