@@ -487,6 +487,18 @@ fn render_face(
                 i
             }
         };
+        // A band below with the caption and a scale bar (the overlay above is unchanged).
+        let ov = match f.view.as_ref().map(|v| v.um_per_px) {
+            Some(um) => cutface::section::overlay::with_scale_band(
+                &ov,
+                &format!(
+                    "azimuth {}° · {um} µm/px · DEM face {}",
+                    f.azimuth_deg, row.sample
+                ),
+                um,
+            ),
+            None => ov,
+        };
         save_png(&d.join(&file), &ov)?;
     }
     Ok(row)

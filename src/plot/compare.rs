@@ -3,7 +3,7 @@
 //! Wilson intervals. Both draw on any plotters backend ([`super::Chart`]) and are saved
 //! as PNG or SVG by [`super::save`].
 
-use super::{chart_err, save, Chart, FONT};
+use super::{chart_err, save, style, Chart, FONT};
 use crate::error::{Error, Result};
 use crate::stats::{axis_label, sorted, CompareReport, FailureReport, MetricReport};
 use plotters::coord::Shift;
@@ -11,22 +11,12 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
 
-/// Okabe–Ito colours: distinguishable with colour-vision deficiencies and in grey print.
-const PALETTE: [RGBColor; 7] = [
-    RGBColor(0, 114, 178),
-    RGBColor(230, 159, 0),
-    RGBColor(0, 158, 115),
-    RGBColor(204, 121, 167),
-    RGBColor(86, 180, 233),
-    RGBColor(213, 94, 0),
-    RGBColor(240, 228, 66),
-];
-
 /// Default size of the comparison figures, pixels (width, height).
 pub const FIGURE_SIZE: (u32, u32) = (1200, 900);
 
+/// The shared palette (Okabe–Ito, [`style::PALETTE`]).
 fn colour(i: usize) -> RGBColor {
-    PALETTE[i % PALETTE.len()]
+    style::colour(i)
 }
 
 /// Box plot of one metric: per group a box (quartiles, median line, whiskers to the most
@@ -39,6 +29,8 @@ pub struct BoxPlot<'a> {
     pub level: f64,
     /// The reference group, marked in its label.
     pub reference: Option<&'a str>,
+    /// The x-axis title: what the groups are (`group (tool)`).
+    pub x_title: String,
 }
 
 impl Chart for BoxPlot<'_> {
@@ -64,7 +56,7 @@ impl Chart for BoxPlot<'_> {
                 ),
                 (FONT, 30),
             )
-            .x_label_area_size(90)
+            .x_label_area_size(130)
             .y_label_area_size(110)
             .build_cartesian_2d(-0.5f64..(k as f64 - 0.5), ylo..yhi)
             .map_err(chart_err)?;
@@ -73,6 +65,7 @@ impl Chart for BoxPlot<'_> {
             .disable_x_mesh()
             .x_labels(0)
             .x_label_formatter(&|_| String::new())
+            .x_desc(self.x_title.as_str())
             .y_desc(axis_label(m))
             .axis_desc_style((FONT, 30))
             .label_style((FONT, 24))
@@ -348,6 +341,7 @@ impl CompareReport {
                     metric: m,
                     level: self.config.level,
                     reference: self.reference.as_deref(),
+                    x_title: format!("group ({})", self.config.by.join(" × ")),
                 };
                 save(&path, FIGURE_SIZE.0, FIGURE_SIZE.1, &fig)?;
                 written.push(path);

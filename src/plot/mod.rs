@@ -7,6 +7,7 @@
 //! shares one set of helpers and one error type.
 
 mod compare;
+pub mod style;
 
 pub use compare::{path_for_metric, BoxPlot, RatesPlot, FIGURE_SIZE};
 

@@ -79,6 +79,26 @@ pub struct FaceResult {
     pub score: Result<SectionScore>,
 }
 
+impl FaceResult {
+    /// The face as a figure for a person: the rendered picture with a band below it naming
+    /// `name`, the azimuth, the scale and Ra_c, and a scale bar (`None` when it was not
+    /// rendered). The picture's pixels are the scored ones; only the band is added.
+    pub fn figure(&self, name: &str) -> Option<RgbImage> {
+        let img = self.image.as_ref()?;
+        let um = self.view.as_ref().map(|v| v.um_per_px)?;
+        let score = match &self.score {
+            Ok(s) => format!("Ra_c {:.1} µm", s.roughness.ra_c_px * um),
+            Err(_) => "not scored".to_string(),
+        };
+        // The figures first: a long run name is what the ellipsis shortens.
+        let caption = format!(
+            "{score} · azimuth {}° · {um} µm/px · DEM face {name}",
+            self.azimuth_deg
+        );
+        Some(crate::section::overlay::with_scale_band(img, &caption, um))
+    }
+}
+
 /// The seed of one face: the batch seed mixed with the face's place, so that images differ
 /// between faces but a face's image does not depend on the others (determinism under threads).
 pub fn face_seed(

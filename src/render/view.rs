@@ -2,6 +2,8 @@
 //! vertical, cut face up, seen from azimuth θ around the axis; spheres project to discs.
 //! The image window puts a background margin above the face and at both sides, and ends at
 //! the bottom inside the stalk, so that the stalk reaches the bottom border like in a photo.
+//! The window's width is the piece's diameter about its axis (its largest radial extent,
+//! twice), not its projected width at this azimuth, so every azimuth gives the same width.
 
 use super::fragment::{Axis, End};
 use super::io::ParticleSnapshot;
@@ -16,10 +18,10 @@ pub struct ViewParams {
     /// Azimuth around the stalk axis (degrees). Default 0.
     pub azimuth_deg: f64,
     /// Background margin above the face and at each side, as a fraction of the stalk's
-    /// projected width (dimensionless). Default 0.12 (and never less than 16 px).
+    /// diameter about its axis (dimensionless). Default 0.12 (and never less than 16 px).
     pub margin: f64,
     /// How far below the face's lowest point the image reaches, as a fraction of the stalk's
-    /// projected width (dimensionless); the image never extends below the stalk. Default 0.4.
+    /// diameter about its axis (dimensionless); the image never extends below the stalk. Default 0.4.
     pub depth: f64,
     /// Largest image side allowed (px). Default 16000.
     pub max_side_px: u32,
@@ -100,6 +102,16 @@ pub fn project(
         .collect()
 }
 
+/// The view-plane coordinate u of the point (e1, e2) = (`q1`, `q2`), as [`project`] maps it.
+fn project_point(q1: f64, q2: f64, base: End, azimuth_deg: f64) -> f64 {
+    let th = azimuth_deg.to_radians();
+    let sign = match base {
+        End::Min => 1.0,
+        End::Max => -1.0,
+    };
+    th.cos() * q1 + th.sin() * sign * q2
+}
+
 /// Renders particles `sel` of `p` seen from the side.
 pub fn render(
     p: &ParticleSnapshot,
@@ -127,8 +139,32 @@ pub fn render(
         .fold(f64::NEG_INFINITY, f64::max);
     let smin = d.iter().map(|t| t.1 - t.2).fold(f64::INFINITY, f64::min);
     let width = umax - umin;
-    let margin = (params.margin * width).max(16.0 * px);
-    let w = ((width + 2.0 * margin) / px).ceil();
+    // The window is the same at every azimuth: as wide as the piece's largest radial extent
+    // about its axis (the centre of its cross-section's bounding box), centred on the axis,
+    // so faces seen from several sides share one size and scale and can be set side by side.
+    let a = axis.index();
+    let (e1, e2) = ((a + 1) % 3, (a + 2) % 3);
+    let bb = |e: usize| {
+        sel.iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &i| {
+                let v = p.positions[i][e];
+                (lo.min(v), hi.max(v))
+            })
+    };
+    let ((a1, b1), (a2, b2)) = (bb(e1), bb(e2));
+    let (c1, c2) = (0.5 * (a1 + b1), 0.5 * (a2 + b2));
+    let radial = sel
+        .iter()
+        .map(|&i| {
+            let q = p.positions[i];
+            (q[e1] - c1).hypot(q[e2] - c2) + p.radii[i]
+        })
+        .fold(0.0f64, f64::max);
+    let uc = project_point(c1, c2, base, params.azimuth_deg);
+    let (vmin, vmax) = ((uc - radial).min(umin), (uc + radial).max(umax));
+    let span = vmax - vmin;
+    let margin = (params.margin * span).max(16.0 * px);
+    let w = ((span + 2.0 * margin) / px).ceil();
     if w > params.max_side_px as f64 {
         return Err(Error::param(
             "--um-per-px",
@@ -139,7 +175,7 @@ pub fn render(
         ));
     }
     let w = w as u32;
-    let u0 = umin - margin;
+    let u0 = vmin - margin;
     let s_top = smax + margin;
     // The face's lowest point: the exact envelope over the inner 80 % of the width.
     let pre: Vec<Disc> = d
@@ -164,7 +200,7 @@ pub fn render(
     } else {
         (smax - smin) / px
     };
-    let bottom = (lowest + params.depth * width / px).min((s_top - smin) / px);
+    let bottom = (lowest + params.depth * span / px).min((s_top - smin) / px);
     let h = bottom.ceil().max(1.0);
     if h > params.max_side_px as f64 {
         return Err(Error::param(

@@ -51,26 +51,16 @@ if(q){if(p.has('qc'))q.value=p.get('qc');q.addEventListener('change',cfApply);}
 if(s){s.addEventListener('change',function(){cfSort(s.value);});if(p.has('sort'))cfSort(p.get('sort'));}
 cfApply();var st=document.getElementById('js-status');st.dataset.state='ok';st.textContent='page script ran';});"#;
 
-/// A metric column in words with its unit.
+/// A metric column in words with its unit: the figures' labels ([`crate::plot::style::label`]),
+/// or, with a unit given, the metric's words and that unit.
 pub fn metric_label(name: &str, unit: Option<&str>) -> String {
-    let words = match name {
-        "ra_c_um" => return "Ra_c, tilt removed (µm)".into(),
-        "ra_c_px" => return "Ra_c, tilt removed (px)".into(),
-        "peak_resultant_n" => return "peak resultant force (N)".into(),
-        "peak_radial_n" => return "peak radial force (N)".into(),
-        "peak_tangential_n" => return "peak tangential force (N)".into(),
-        "energy_j" => return "cutting energy (J)".into(),
-        "blade_angle_deg" => return "blade edge angle (°)".into(),
-        "bevel_angle_deg" => return "bevel angle (°)".into(),
-        "rpm" => return "tool speed (rpm)".into(),
-        "feed_m_s" => return "feed speed (m/s)".into(),
-        "tool_diameter_mm" => return "tool diameter (mm)".into(),
-        "tip_clearance_mm" => return "tip clearance (mm)".into(),
-        n => n.replace('_', " "),
-    };
     match unit {
-        Some(u) if !u.is_empty() => format!("{words} ({u})"),
-        _ => words,
+        Some(u) if !u.is_empty() => {
+            let words = crate::plot::style::label(name);
+            let stem = words.split(" (").next().unwrap_or(&words).to_string();
+            format!("{stem} ({u})")
+        }
+        _ => crate::plot::style::label(name),
     }
 }
 
@@ -174,7 +164,8 @@ pub fn build(inputs: &[Input], prov: &Provenance) -> String {
          <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\
          <title>cutface report</title><style>{STYLE}</style><script>{SCRIPT}</script></head><body>\n\
          <h1>cutface report</h1><p class=\"muted\">Cut faces of crop stalks: the roughness of each \
-         section (Ra_c, the mean deviation of the cut edge from its fitted line, tilt removed), the \
+         section (Ra_c, the mean deviation of the cut edge from its mean height, the study's definition; \
+         with `--detrend line` from its fitted line), the \
          failure modes H1 tip breakage, H2 incomplete cut, H3 oblique cut, and what the model and \
          the simulated cuts say. <span id=\"js-status\" data-state=\"not-run\">page script did not run</span></p>\n"
     );

@@ -289,7 +289,8 @@ pub fn convert(rgb: &Rgb, channel: Channel, bg_lab: [f32; 3]) -> Plane {
 /// 0 ≤ v < 255, so the result is the same for every f32.
 #[inline]
 pub fn round_u8(v: f32) -> u8 {
-    if !(v > 0.0) {
+    // NaN and v ≤ 0 both land here (a comparison with NaN is false).
+    if v.is_nan() || v <= 0.0 {
         0
     } else if v >= 255.0 {
         255

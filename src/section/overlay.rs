@@ -150,3 +150,128 @@ pub fn caption(img: &mut RgbImage, text: &str) {
         text,
     );
 }
+
+/// The longest "round" length (1, 2 or 5 × 10ⁿ µm) that is at most `max_um`.
+pub fn scale_bar_um(max_um: f64) -> f64 {
+    if !(max_um.is_finite() && max_um > 0.0) {
+        return 0.0;
+    }
+    let p = 10f64.powf(max_um.log10().floor());
+    [5.0, 2.0, 1.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|&v| v <= max_um * (1.0 + 1e-12))
+        .unwrap_or(p)
+}
+
+/// A scale-bar label: `500 µm`, `1 mm`, `2.5 mm`.
+fn length_words(um: f64) -> String {
+    if um >= 1000.0 {
+        format!("{} mm", um / 1000.0)
+    } else {
+        format!("{um} µm")
+    }
+}
+
+/// `img` with a white band added below it holding `caption` (left) and a scale bar (right, a
+/// round length of at most a quarter of the width at `um_per_px`, labelled). The image's own
+/// pixels are not touched, so the picture above the band is the one that was scored.
+pub fn with_scale_band(img: &RgbImage, caption: &str, um_per_px: f64) -> RgbImage {
+    let (w, h) = img.dimensions();
+    let scale = (w as f32 / 45.0).clamp(13.0, 26.0);
+    let band = (scale * 2.4).ceil() as u32;
+    let mut out = RgbImage::from_pixel(w, h + band, Rgb([255, 255, 255]));
+    image::imageops::replace(&mut out, img, 0, 0);
+    let font = ab_glyph::FontRef::try_from_slice(crate::plot::FONT_BYTES).expect("embedded font");
+    let black = Rgb([15u8, 15, 15]);
+    let len_um = scale_bar_um(0.25 * w as f64 * um_per_px);
+    let len_px = (len_um / um_per_px).round() as u32;
+    let label = length_words(len_um);
+    let right = w.saturating_sub(12);
+    if len_px >= 4 && len_px + 24 < w {
+        let x0 = right - len_px;
+        let yb = h + band / 2 + 2;
+        draw_filled_rect_mut(
+            &mut out,
+            Rect::at(x0 as i32, yb as i32).of_size(len_px, (scale / 3.0).max(4.0) as u32),
+            black,
+        );
+        let tw = imageproc::drawing::text_size(scale, &font, &label).0;
+        draw_text_mut(
+            &mut out,
+            black,
+            (x0 + len_px / 2) as i32 - tw as i32 / 2,
+            (yb as f32 - scale * 1.05) as i32,
+            scale,
+            &font,
+            &label,
+        );
+    }
+    // The caption, shortened with an ellipsis so it never runs under the bar.
+    let room = w.saturating_sub(len_px + 48);
+    let fits = |t: &str| imageproc::drawing::text_size(scale, &font, t).0 <= room;
+    let mut text = caption.to_string();
+    if !fits(&text) {
+        let chars: Vec<char> = caption.chars().collect();
+        text = (0..chars.len())
+            .rev()
+            .map(|n| format!("{}…", chars[..n].iter().collect::<String>().trim_end()))
+            .find(|t| fits(t))
+            .unwrap_or_default();
+    }
+    draw_text_mut(
+        &mut out,
+        black,
+        10,
+        (h as f32 + (band as f32 - scale) / 2.0) as i32,
+        scale,
+        &font,
+        &text,
+    );
+    out
+}
+
+#[cfg(test)]
+mod band_tests {
+    use super::*;
+
+    #[test]
+    fn scale_bar_lengths_are_round_and_fit() {
+        assert_eq!(scale_bar_um(999.0), 500.0);
+        assert_eq!(scale_bar_um(1000.0), 1000.0);
+        assert_eq!(scale_bar_um(2400.0), 2000.0);
+        assert_eq!(scale_bar_um(7.0), 5.0);
+        assert_eq!(scale_bar_um(0.0), 0.0);
+        assert_eq!(length_words(2000.0), "2 mm");
+        assert_eq!(length_words(500.0), "500 µm");
+    }
+
+    #[test]
+    fn band_keeps_the_picture_and_draws_a_bar_of_the_right_length() {
+        let img = RgbImage::from_pixel(800, 300, Rgb([40, 40, 40]));
+        // 5 µm/px: a quarter of 800 px is 1000 µm → a 1 mm bar of 200 px.
+        let out = with_scale_band(&img, "a face", 5.0);
+        assert_eq!(out.width(), 800);
+        assert!(out.height() > 300);
+        for (x, y, p) in img.enumerate_pixels() {
+            assert_eq!(out.get_pixel(x, y), p);
+        }
+        // The bar's row: the longest run of dark pixels in the band.
+        let best = (300..out.height())
+            .map(|y| {
+                let (mut run, mut best) = (0u32, 0u32);
+                for x in 0..800 {
+                    if out.get_pixel(x, y)[0] < 60 {
+                        run += 1;
+                        best = best.max(run);
+                    } else {
+                        run = 0;
+                    }
+                }
+                best
+            })
+            .max()
+            .unwrap();
+        assert_eq!(best, 200);
+    }
+}

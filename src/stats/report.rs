@@ -42,6 +42,9 @@ pub fn metric_label(metric: &str) -> String {
     .unwrap_or(metric);
     match unit_free {
         "ra_c" => "Ra_c".into(),
+        "ra_c_line" => "Ra_c, tilt removed".into(),
+        "ra_c_mean" => "Ra_c about the mean line".into(),
+        "tilt" => "face tilt".into(),
         "ra" => "Ra".into(),
         "rq" => "Rq".into(),
         "rz" => "Rz".into(),

@@ -4,19 +4,10 @@
 use super::history::HistoryEntry;
 use super::{CondObs, ResidualPanel, Run};
 use crate::error::Result;
-use crate::plot::{chart_err, save, Chart, FONT};
+use crate::plot::{chart_err, save, style, Chart, FONT};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
-
-const COLORS: [RGBColor; 6] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(255, 127, 14),
-    RGBColor(23, 190, 207),
-];
 
 fn span(v: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -51,12 +42,22 @@ impl Chart for MeasuredVsPredicted<'_> {
             .y_label_area_size(55)
             .build_cartesian_2d(lo..hi, lo..hi)
             .map_err(chart_err)?;
+        // One unit on the axes when every observable shares it (forces in N…).
+        let units: Vec<Option<String>> = self.observables.iter().map(|o| style::unit(o)).collect();
+        let unit = match units.first() {
+            Some(Some(u)) if units.iter().all(|v| v.as_deref() == Some(u.as_str())) => u.clone(),
+            _ => "each observable's unit".to_string(),
+        };
+        let (xd, yd) = (
+            format!("predicted, condition mean ({unit})"),
+            format!("measured, condition mean ± SE ({unit})"),
+        );
         ch.configure_mesh()
-            .x_desc("predicted (condition mean)")
-            .y_desc("measured (condition mean ± SE)")
-            .light_line_style(RGBColor(238, 238, 238))
-            .label_style((FONT, 12))
-            .axis_desc_style((FONT, 13))
+            .x_desc(xd.as_str())
+            .y_desc(yd.as_str())
+            .light_line_style(style::GRID)
+            .label_style((FONT, style::TICK))
+            .axis_desc_style((FONT, style::AXIS))
             .draw()
             .map_err(chart_err)?;
         ch.draw_series(LineSeries::new([(lo, lo), (hi, hi)], BLACK.mix(0.5)))
@@ -64,7 +65,7 @@ impl Chart for MeasuredVsPredicted<'_> {
             .label("1:1")
             .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], BLACK.mix(0.5)));
         for (k, o) in self.observables.iter().enumerate() {
-            let col = COLORS[k % COLORS.len()];
+            let col = style::colour(k);
             let rows: Vec<&CondObs> = self.rows.iter().filter(|c| &c.observable == o).collect();
             ch.draw_series(rows.iter().map(|c| {
                 ErrorBar::new_vertical(
@@ -82,14 +83,14 @@ impl Chart for MeasuredVsPredicted<'_> {
                     .map(|c| Circle::new((c.predicted, c.mean), 3, col.filled())),
             )
             .map_err(chart_err)?
-            .label(o.as_str())
+            .label(style::label(o))
             .legend(move |(x, y)| Circle::new((x + 8, y), 4, col.filled()));
         }
         ch.configure_series_labels()
             .position(SeriesLabelPosition::UpperLeft)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK.mix(0.3))
-            .label_font((FONT, 12))
+            .label_font((FONT, style::LEGEND))
             .draw()
             .map_err(chart_err)?;
         Ok(())
@@ -109,29 +110,30 @@ impl Chart for Residuals<'_> {
             let (x0, x1) = span(pts.iter().map(|p| p.1));
             let (y0, y1) = span(pts.iter().map(|p| p.2.clamp(-12.0, 12.0)));
             let mut ch = ChartBuilder::on(pa)
-                .caption(format!("residuals vs {var}"), (FONT, 15))
+                .caption(format!("residuals vs {}", style::label(var)), (FONT, 16))
                 .margin(10)
-                .x_label_area_size(36)
-                .y_label_area_size(45)
+                .x_label_area_size(46)
+                .y_label_area_size(58)
                 .build_cartesian_2d(x0..x1, y0..y1)
                 .map_err(chart_err)?;
+            let xd = style::label(var);
             ch.configure_mesh()
-                .x_desc(var.as_str())
-                .y_desc("(y − ŷ)/σ")
-                .light_line_style(RGBColor(238, 238, 238))
-                .label_style((FONT, 11))
-                .axis_desc_style((FONT, 12))
+                .x_desc(xd.as_str())
+                .y_desc("standardised residual (y − ŷ)/σ (–)")
+                .light_line_style(style::GRID)
+                .label_style((FONT, style::TICK))
+                .axis_desc_style((FONT, style::AXIS))
                 .draw()
                 .map_err(chart_err)?;
             ch.draw_series(LineSeries::new([(x0, 0.0), (x1, 0.0)], BLACK.mix(0.4)))
                 .map_err(chart_err)?;
             for (k, o) in self.observables.iter().enumerate() {
-                let col = COLORS[k % COLORS.len()];
+                let col = style::colour(k);
                 ch.draw_series(pts.iter().filter(|p| p.0 == k).map(|p| {
                     Circle::new((p.1, p.2.clamp(-12.0, 12.0)), 2, col.mix(0.45).filled())
                 }))
                 .map_err(chart_err)?
-                .label(o.as_str())
+                .label(style::label(o))
                 .legend(move |(x, y)| Circle::new((x + 8, y), 4, col.filled()));
                 if let Some(r) = rels.iter().find(|r| &r.observable == o) {
                     ch.draw_series(LineSeries::new(
@@ -145,7 +147,7 @@ impl Chart for Residuals<'_> {
                 .position(SeriesLabelPosition::UpperRight)
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK.mix(0.3))
-                .label_font((FONT, 11))
+                .label_font((FONT, style::NOTE))
                 .draw()
                 .map_err(chart_err)?;
         }
@@ -173,13 +175,13 @@ impl Chart for HistoryPlot {
             .build_cartesian_2d(0.5..n + 0.9, (lo..hi).log_scale())
             .map_err(chart_err)?;
         ch.configure_mesh()
-            .x_desc("run")
-            .y_desc("χ²/dof")
+            .x_desc("validation run (in the order made)")
+            .y_desc("χ²/dof (–; 1 = noise level)")
             .x_labels(self.runs.len().clamp(2, 12))
             .x_label_formatter(&|x| format!("{}", x.round() as i64))
-            .light_line_style(RGBColor(238, 238, 238))
-            .label_style((FONT, 12))
-            .axis_desc_style((FONT, 13))
+            .light_line_style(style::GRID)
+            .label_style((FONT, style::TICK))
+            .axis_desc_style((FONT, style::AXIS))
             .draw()
             .map_err(chart_err)?;
         ch.draw_series(LineSeries::new(
@@ -192,10 +194,16 @@ impl Chart for HistoryPlot {
             .iter()
             .map(|r| (r.0 as f64, r.1.max(1e-3)))
             .collect();
-        ch.draw_series(LineSeries::new(pts.clone(), COLORS[0].stroke_width(2)))
-            .map_err(chart_err)?;
-        ch.draw_series(pts.iter().map(|&p| Circle::new(p, 5, COLORS[0].filled())))
-            .map_err(chart_err)?;
+        ch.draw_series(LineSeries::new(
+            pts.clone(),
+            style::colour(0).stroke_width(2),
+        ))
+        .map_err(chart_err)?;
+        ch.draw_series(
+            pts.iter()
+                .map(|&p| Circle::new(p, 5, style::colour(0).filled())),
+        )
+        .map_err(chart_err)?;
         for (r, &(x, y)) in self.runs.iter().zip(&pts) {
             let label = format!("{}  ({:.1} %)", r.3, 100.0 * r.2);
             ch.draw_series(std::iter::once(Text::new(
@@ -235,8 +243,8 @@ pub fn save_plots(run: &Run, dir: &Path, ext: &str) -> Result<Vec<PathBuf>> {
     let res = dir.join(format!("residuals.{ext}"));
     save(
         &res,
-        420 * run.residual_points.len().max(1) as u32,
-        420,
+        480 * run.residual_points.len().max(1) as u32,
+        460,
         &Residuals {
             observables: &r.data.observables,
             panels: &run.residual_points,

@@ -222,7 +222,7 @@ fn report_opens_in_headless_chromium_with_working_filter_and_no_errors() {
         1 + modes + 2 + 1,
         "inline SVG figures: {titles:?}"
     );
-    assert_eq!(titles[0], "Mean Ra_c, tilt removed (µm) by group");
+    assert_eq!(titles[0], "Mean Ra_c (µm) by group");
     // The filter from the query: 3 modular sections of 5 shown (2 copies + the hostile one).
     assert!(dom.contains("3 of 5 sections shown"), "filter count");
     let cards: Vec<&str> = dom.split("<figure class=\"card\"").skip(1).collect();

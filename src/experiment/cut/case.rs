@@ -105,7 +105,7 @@ pub fn run_case<'a>(
         let fd = dir.join("faces");
         std::fs::create_dir_all(&fd).map_err(|e| Error::io(&fd, e))?;
         for (f, row) in faces.faces.iter().zip(&faces.rows) {
-            if let Some(img) = &f.image {
+            if let Some(img) = f.figure(&row.sample) {
                 let mut buf = std::io::Cursor::new(Vec::new());
                 img.write_to(&mut buf, image::ImageFormat::Png)
                     .map_err(|e| Error::image(fd.join(&row.sample), e.to_string()))?;

@@ -9,41 +9,44 @@ use plotters::prelude::*;
 
 use super::{Case, SweepAxis};
 use crate::error::Result;
-use crate::plot::{chart_err, save, Chart, FONT};
+use crate::plot::{chart_err, save, style, Chart, FONT};
 use crate::table::Table;
 
-/// One run's curve: label and (time from contact ms, radial, tangential, resultant) in N.
+/// One run's curve: label, its place among the runs (colour and dash, `style`) and (time
+/// from contact ms, radial, tangential, resultant) in N.
 struct Curve {
     label: String,
-    /// Position along the colour scale, 0–1; `None`: a reference run (drawn dashed, black).
-    shade: Option<f64>,
+    /// Index into the shared palette; `None`: a reference run (drawn black and thick).
+    shade: Option<usize>,
     pts: Vec<[f64; 4]>,
 }
 
-fn colour(shade: Option<f64>) -> RGBColor {
+fn colour(shade: Option<usize>) -> RGBColor {
     match shade {
         None => RGBColor(20, 20, 20),
-        Some(s) => {
-            // A blue → green → orange → red ramp (perceptually ordered enough for 15 lines).
-            let stops = [
-                (0.0, (49.0, 54.0, 149.0)),
-                (0.33, (26.0, 152.0, 80.0)),
-                (0.66, (253.0, 174.0, 97.0)),
-                (1.0, (215.0, 48.0, 39.0)),
-            ];
-            let s = s.clamp(0.0, 1.0);
-            let k = stops
-                .iter()
-                .rposition(|(x, _)| *x <= s)
-                .unwrap_or(0)
-                .min(stops.len() - 2);
-            let (x0, c0) = stops[k];
-            let (x1, c1) = stops[k + 1];
-            let f = (s - x0) / (x1 - x0);
-            let m = |a: f64, b: f64| (a + (b - a) * f).round() as u8;
-            RGBColor(m(c0.0, c1.0), m(c0.1, c1.1), m(c0.2, c1.2))
+        Some(i) => style::colour(i),
+    }
+}
+
+/// Draws one polyline solid or dashed (the style's dash for series `shade`).
+fn draw_line<DB: DrawingBackend, CT: plotters::coord::CoordTranslate<From = (f64, f64)>>(
+    ch: &mut ChartContext<DB, CT>,
+    pts: Vec<(f64, f64)>,
+    shade: Option<usize>,
+    width: u32,
+) -> Result<()> {
+    let st = ShapeStyle::from(&colour(shade)).stroke_width(width);
+    match shade.and_then(style::dash) {
+        None => {
+            ch.draw_series(LineSeries::new(pts, st))
+                .map_err(chart_err)?;
+        }
+        Some((d, g)) => {
+            ch.draw_series(DashedLineSeries::new(pts, d, g, st))
+                .map_err(chart_err)?;
         }
     }
+    Ok(())
 }
 
 struct ForceCurves {
@@ -57,10 +60,10 @@ impl Chart for ForceCurves {
         top.draw(&Text::new(
             self.title.as_str(),
             (12, 8),
-            (FONT, 18).into_font(),
+            (FONT, style::TITLE).into_font(),
         ))
         .map_err(chart_err)?;
-        let (plots, legend) = rest.split_horizontally(rest.dim_in_pixel().0 as i32 - 170);
+        let (plots, legend) = rest.split_horizontally(rest.dim_in_pixel().0 as i32 - 190);
         let panels = plots.split_evenly((3, 1));
         let tmax = self
             .curves
@@ -81,45 +84,54 @@ impl Chart for ForceCurves {
             let hi = hi.max(lo + 1e-3) * 1.05;
             let mut ch = ChartBuilder::on(pa)
                 .margin(8)
-                .x_label_area_size(if k == 2 { 34 } else { 18 })
-                .y_label_area_size(52)
+                .x_label_area_size(if k == 2 { 44 } else { 22 })
+                .y_label_area_size(64)
                 .build_cartesian_2d(0.0..tmax, lo.min(0.0)..hi)
                 .map_err(chart_err)?;
             let mut mesh = ch.configure_mesh();
             mesh.y_desc(names[k])
-                .light_line_style(RGBColor(238, 238, 238))
-                .label_style((FONT, 11))
-                .axis_desc_style((FONT, 12));
+                .light_line_style(style::GRID)
+                .label_style((FONT, style::TICK))
+                .axis_desc_style((FONT, style::AXIS));
             if k == 2 {
                 mesh.x_desc("time from first contact (ms)");
             }
             mesh.draw().map_err(chart_err)?;
             for c in &self.curves {
-                let col = colour(c.shade);
-                let style =
-                    ShapeStyle::from(&col).stroke_width(if c.shade.is_none() { 2 } else { 1 });
-                ch.draw_series(LineSeries::new(
-                    c.pts.iter().map(|p| (p[0], p[k + 1])),
-                    style,
-                ))
-                .map_err(chart_err)?;
+                draw_line(
+                    &mut ch,
+                    c.pts.iter().map(|p| (p[0], p[k + 1])).collect(),
+                    c.shade,
+                    if c.shade.is_none() { 3 } else { 2 },
+                )?;
             }
         }
-        // Legend.
+        // Legend: a sample of each run's line (its colour and dash) and its label.
         for (j, c) in self.curves.iter().enumerate() {
-            let y = 10 + 16 * j as i32;
-            let col = colour(c.shade);
-            legend
-                .draw(&PathElement::new(
-                    vec![(6, y + 6), (30, y + 6)],
-                    ShapeStyle::from(&col).stroke_width(2),
-                ))
-                .map_err(chart_err)?;
+            let y = 10 + 20 * j as i32;
+            let st = ShapeStyle::from(&colour(c.shade)).stroke_width(2);
+            let seg: Vec<(i32, i32)> = match c.shade.and_then(style::dash) {
+                None => vec![(6, y + 7), (34, y + 7)],
+                Some((d, _)) => vec![(6, y + 7), (6 + d as i32, y + 7)],
+            };
+            legend.draw(&PathElement::new(seg, st)).map_err(chart_err)?;
+            if let Some((d, g)) = c.shade.and_then(style::dash) {
+                let mut x = 6 + (d + g) as i32;
+                while x < 34 {
+                    legend
+                        .draw(&PathElement::new(
+                            vec![(x, y + 7), ((x + d as i32).min(34), y + 7)],
+                            st,
+                        ))
+                        .map_err(chart_err)?;
+                    x += (d + g) as i32;
+                }
+            }
             legend
                 .draw(&Text::new(
                     c.label.as_str(),
-                    (36, y),
-                    (FONT, 12).into_font(),
+                    (40, y),
+                    (FONT, style::LEGEND).into_font(),
                 ))
                 .map_err(chart_err)?;
         }
@@ -127,101 +139,241 @@ impl Chart for ForceCurves {
     }
 }
 
-/// A named, coloured series of (x, y) points.
-type Series = (String, RGBColor, Vec<(f64, f64)>);
+/// A series against the swept parameter: every value (replicates share an x: seeds,
+/// azimuths), drawn as the mean per x with a marker, ± 1 SD error bars where there are
+/// replicates, and a line only between neighbours on the sweep's grid.
+struct TSeries {
+    name: String,
+    colour: RGBColor,
+    pts: Vec<(f64, f64)>,
+    /// Also draw every replicate value as a small open circle.
+    show_raw: bool,
+}
 
-/// A series of points against the swept parameter, with reference runs as horizontal lines.
+/// Points against the swept parameter, with reference runs as dashed horizontal lines.
 struct Trend {
     title: String,
     x_desc: String,
     y_desc: String,
-    /// (name, colour, points (x, y)).
-    series: Vec<Series>,
+    series: Vec<TSeries>,
     /// (name, colour, y) drawn as dashed horizontal lines.
     refs: Vec<(String, RGBColor, f64)>,
-    /// Text labels at points (x, y, text).
-    notes: Vec<(f64, f64, String)>,
+    /// The fracture mode at each x (the first series' markers take its shape).
+    modes: Vec<(f64, String)>,
+    /// A line under the title saying what the markers and bars are.
+    subtitle: String,
+}
+
+/// The words and marker of a fracture mode.
+fn mode_words(mode: &str) -> &str {
+    match mode {
+        "blade_shear" => "cut at the blade",
+        "clamp_tensile" => "torn at a clamp (tension)",
+        "mixed" => "mixed (blade and clamp)",
+        "incomplete" => "not separated",
+        "" => "mode not reported",
+        m => m,
+    }
+}
+
+fn mode_of(modes: &[(f64, String)], x: f64) -> Option<&str> {
+    modes
+        .iter()
+        .find(|(mx, _)| (mx - x).abs() <= 1e-9 * x.abs().max(1.0))
+        .map(|(_, m)| m.as_str())
+}
+
+/// A marker at data point `p` in the shape of `mode` (circle when none).
+fn marker<DB: DrawingBackend, CT: plotters::coord::CoordTranslate<From = (f64, f64)>>(
+    ch: &mut ChartContext<DB, CT>,
+    p: (f64, f64),
+    mode: Option<&str>,
+    col: RGBColor,
+) -> Result<()> {
+    let st = col.filled();
+    match mode {
+        Some("clamp_tensile") => ch
+            .draw_series(std::iter::once(TriangleMarker::new(p, 8, st)))
+            .map(|_| ()),
+        Some("mixed") => ch
+            .draw_series(std::iter::once(
+                EmptyElement::at(p) + Rectangle::new([(-6, -6), (6, 6)], st),
+            ))
+            .map(|_| ()),
+        Some("incomplete") => ch
+            .draw_series(std::iter::once(Cross::new(p, 7, col.stroke_width(3))))
+            .map(|_| ()),
+        _ => ch
+            .draw_series(std::iter::once(Circle::new(p, 6, st)))
+            .map(|_| ()),
+    }
+    .map_err(chart_err)
 }
 
 impl Chart for Trend {
     fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<()> {
-        let xs = self.series.iter().flat_map(|s| s.2.iter().map(|p| p.0));
+        let stats: Vec<Vec<(f64, f64, f64, usize)>> =
+            self.series.iter().map(|s| style::by_x(&s.pts)).collect();
+        let xs = self.series.iter().flat_map(|s| s.pts.iter().map(|p| p.0));
         let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(v), b.max(v))
         });
-        let (x0, x1) = if x0.is_finite() { (x0, x1) } else { (0.0, 1.0) };
-        let pad = ((x1 - x0) * 0.06).max(0.5);
-        let ys = self
-            .series
+        let (xa, xb) = if x0.is_finite() {
+            style::padded(x0, x1)
+        } else {
+            (0.0, 1.0)
+        };
+        let ys = stats
             .iter()
-            .flat_map(|s| s.2.iter().map(|p| p.1))
+            .flatten()
+            .flat_map(|(_, m, sd, _)| [m - sd, m + sd])
+            .chain(
+                self.series
+                    .iter()
+                    .filter(|s| s.show_raw)
+                    .flat_map(|s| s.pts.iter().map(|p| p.1)),
+            )
             .chain(self.refs.iter().map(|r| r.2));
         let (y0, y1) = ys.fold((0.0f64, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
-        let y1 = y1.max(y0 + 1e-6) * 1.15;
-        let mut ch = ChartBuilder::on(area)
-            .caption(self.title.as_str(), (FONT, 17))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(55)
-            .build_cartesian_2d((x0 - pad)..(x1 + pad), y0.min(0.0)..y1)
+        let (head, body) = area.split_vertically(58);
+        // Head-room for the legend (upper left, inside the plot): the data stay below it.
+        let mut modes_seen: Vec<&str> = self.modes.iter().map(|m| m.1.as_str()).collect();
+        modes_seen.sort_unstable();
+        modes_seen.dedup();
+        let entries = self.series.len()
+            + modes_seen.len()
+            + self.refs.iter().filter(|r| !r.0.is_empty()).count();
+        let plot_h = (body.dim_in_pixel().1 as f64 - 28.0 - 50.0).max(100.0);
+        let legend_frac = ((entries as f64 * 22.0 + 24.0) / plot_h).min(0.6);
+        let y0 = y0.min(0.0);
+        let y1 = y0 + (y1.max(y0 + 1e-6) - y0) / (1.0 - legend_frac - 0.04);
+        head.draw(&Text::new(
+            self.title.as_str(),
+            (14, 8),
+            (FONT, style::TITLE).into_font(),
+        ))
+        .map_err(chart_err)?;
+        head.draw(&Text::new(
+            self.subtitle.as_str(),
+            (14, 34),
+            (FONT, style::NOTE).into_font().color(&RGBColor(80, 80, 80)),
+        ))
+        .map_err(chart_err)?;
+        let mut ch = ChartBuilder::on(&body)
+            .margin(14)
+            .x_label_area_size(50)
+            .y_label_area_size(70)
+            .build_cartesian_2d(xa..xb, y0..y1)
             .map_err(chart_err)?;
         ch.configure_mesh()
             .x_desc(self.x_desc.as_str())
             .y_desc(self.y_desc.as_str())
-            .light_line_style(RGBColor(238, 238, 238))
-            .label_style((FONT, 12))
-            .axis_desc_style((FONT, 13))
+            .light_line_style(style::GRID)
+            .label_style((FONT, style::TICK))
+            .axis_desc_style((FONT, style::AXIS))
             .draw()
             .map_err(chart_err)?;
-        for (name, col, pts) in &self.series {
-            let col = *col;
-            ch.draw_series(LineSeries::new(
-                pts.iter().copied(),
-                ShapeStyle::from(&col).stroke_width(2),
-            ))
-            .map_err(chart_err)?
-            .label(name.as_str())
-            .legend(move |(x, y)| {
-                PathElement::new(
-                    [(x, y), (x + 18, y)],
-                    ShapeStyle::from(&col).stroke_width(2),
+        for (k, (s, st)) in self.series.iter().zip(&stats).enumerate() {
+            let col = s.colour;
+            if s.show_raw && st.iter().any(|q| q.3 > 1) {
+                ch.draw_series(
+                    s.pts
+                        .iter()
+                        .map(|&p| Circle::new(p, 3, col.mix(0.55).stroke_width(1))),
                 )
-            });
-            ch.draw_series(pts.iter().map(|&p| Circle::new(p, 4, col.filled())))
                 .map_err(chart_err)?;
+            }
+            let means: Vec<(f64, f64)> = st.iter().map(|q| (q.0, q.1)).collect();
+            for run in style::continuous_runs(&means) {
+                if run.len() >= 2 {
+                    ch.draw_series(LineSeries::new(run, col.stroke_width(2)))
+                        .map_err(chart_err)?;
+                }
+            }
+            // ± 1 SD bars with caps (plotters' ErrorBar also draws a dot at the mean, which
+            // would hide the fracture-mode marker).
+            for q in st.iter().filter(|q| q.3 > 1 && q.2 > 0.0) {
+                let (lo, hi) = (q.1 - q.2, q.1 + q.2);
+                ch.draw_series(std::iter::once(PathElement::new(
+                    vec![(q.0, lo), (q.0, hi)],
+                    col.stroke_width(2),
+                )))
+                .map_err(chart_err)?;
+                for y in [lo, hi] {
+                    ch.draw_series(std::iter::once(
+                        EmptyElement::at((q.0, y))
+                            + PathElement::new([(-6, 0), (6, 0)], col.stroke_width(2)),
+                    ))
+                    .map_err(chart_err)?;
+                }
+            }
+            for q in st {
+                let mode = if k == 0 && !self.modes.is_empty() {
+                    mode_of(&self.modes, q.0)
+                } else {
+                    None
+                };
+                marker(&mut ch, (q.0, q.1), mode, col)?;
+            }
+            ch.draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                .map_err(chart_err)?
+                .label(s.name.as_str())
+                .legend(move |(x, y)| {
+                    EmptyElement::at((x + 9, y))
+                        + PathElement::new([(-9, 0), (9, 0)], col.stroke_width(2))
+                        + Circle::new((0, 0), 5, col.filled())
+                });
+        }
+        // One legend entry per fracture mode shown, in the first series' colour.
+        if let Some(s0) = self.series.first() {
+            let col = s0.colour;
+            let mut seen: Vec<&str> = Vec::new();
+            for (_, m) in &self.modes {
+                if seen.contains(&m.as_str()) {
+                    continue;
+                }
+                seen.push(m.as_str());
+                let m2 = m.clone();
+                ch.draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                    .map_err(chart_err)?
+                    .label(mode_words(m))
+                    .legend(move |(x, y)| {
+                        let st = col.filled();
+                        let e: DynElement<'static, _, (i32, i32)> = match m2.as_str() {
+                            "clamp_tensile" => TriangleMarker::new((x + 9, y), 8, st).into_dyn(),
+                            "mixed" => {
+                                Rectangle::new([(x + 3, y - 6), (x + 15, y + 6)], st).into_dyn()
+                            }
+                            "incomplete" => {
+                                Cross::new((x + 9, y), 7, col.stroke_width(3)).into_dyn()
+                            }
+                            _ => Circle::new((x + 9, y), 6, st).into_dyn(),
+                        };
+                        e
+                    });
+            }
         }
         for (name, col, y) in &self.refs {
             let col = *col;
-            let (a, b) = (x0 - pad, x1 + pad);
-            let n = 40;
-            let dashes = (0..n).step_by(2).map(move |k| {
-                let xa = a + (b - a) * k as f64 / n as f64;
-                let xb = a + (b - a) * (k + 1) as f64 / n as f64;
-                PathElement::new(
-                    vec![(xa, *y), (xb, *y)],
-                    ShapeStyle::from(&col).stroke_width(2),
-                )
-            });
-            let anno = ch.draw_series(dashes).map_err(chart_err)?;
+            let anno = ch
+                .draw_series(DashedLineSeries::new(
+                    [(xa, *y), (xb, *y)],
+                    10,
+                    6,
+                    col.stroke_width(2),
+                ))
+                .map_err(chart_err)?;
             if !name.is_empty() {
                 anno.label(name.as_str()).legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 7, y)], ShapeStyle::from(&col).stroke_width(2))
+                    PathElement::new([(x, y), (x + 8, y)], col.stroke_width(2))
                 });
             }
         }
-        for (x, y, t) in &self.notes {
-            ch.draw_series(std::iter::once(Text::new(
-                t.clone(),
-                (*x, *y),
-                (FONT, 10).into_font(),
-            )))
-            .map_err(chart_err)?;
-        }
         ch.configure_series_labels()
             .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
+            .background_style(WHITE.mix(0.9))
             .border_style(BLACK.mix(0.3))
-            .label_font((FONT, 12))
+            .label_font((FONT, style::LEGEND))
             .draw()
             .map_err(chart_err)?;
         Ok(())
@@ -249,8 +401,24 @@ fn smooth(t: &[f64], y: &[f64], window: f64) -> Vec<f64> {
     out
 }
 
+/// The swept value in words with its unit, for a legend: `70°`, `0.3 MPa`… (the key's unit).
+fn value_words(key: &str, v: f64) -> String {
+    let l = style::label(key);
+    let unit = l
+        .rsplit_once(" (")
+        .map(|(_, u)| u.trim_end_matches(')').to_string())
+        .unwrap_or_default();
+    let n = crate::table::fmt_f64(v);
+    match unit.as_str() {
+        "" | "–" => n,
+        "°" => format!("{n}°"),
+        u => format!("{n} {u}"),
+    }
+}
+
 /// Writes `force_curves.png`, `peak_forces.png` and `face_ra_c.png` for a finished sweep into
-/// `out` and returns their paths. The curves are read back from each run's `force.csv`.
+/// `out` and returns their paths. The curves are read back from each run's `force.csv`, the
+/// per-azimuth face scores from its `scores.csv`.
 pub fn sweep_figures(
     out: &Path,
     cases: &[Case],
@@ -261,12 +429,15 @@ pub fn sweep_figures(
     let axis_name = axis.map(|a| a.key.clone()).unwrap_or_default();
     let xval =
         |c: &Case| axis.and_then(|a| c.swept.iter().find(|(k, _)| *k == a.key).map(|(_, v)| *v));
-    let (xmin, xmax) = cases
-        .iter()
-        .filter_map(xval)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
+    // Each distinct swept value gets its own colour (and dash beyond 8), in ascending order.
+    let mut distinct: Vec<f64> = cases.iter().filter_map(xval).collect();
+    distinct.sort_by(f64::total_cmp);
+    distinct.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * a.abs().max(1.0));
+    let slot = |v: f64| {
+        distinct
+            .iter()
+            .position(|d| (d - v).abs() <= 1e-9 * v.abs().max(1.0))
+    };
     let mut curves = Vec::new();
     for (k, c) in cases.iter().enumerate() {
         let Ok(t) = Table::read_csv(&out.join("runs").join(&c.name).join("force.csv")) else {
@@ -300,36 +471,32 @@ pub fn sweep_figures(
             .map(|(t, (r, g))| [(t - t0) * 1e3, *r, *g, (r * r + g * g).sqrt()])
             .collect();
         let x = xval(c);
+        let tool = results.get(k, "tool").unwrap_or("");
         let label = match x {
-            Some(v) => format!(
-                "{} {}",
-                results.get(k, "tool").unwrap_or(""),
-                crate::table::fmt_f64(v)
-            ),
+            Some(v) => format!("{tool} {}", value_words(&axis_name, v))
+                .trim()
+                .to_string(),
             None => results.get(k, "run").unwrap_or(&c.name).to_string(),
         };
-        let shade = x.map(|v| {
-            if xmax > xmin {
-                (v - xmin) / (xmax - xmin)
-            } else {
-                0.5
-            }
+        curves.push(Curve {
+            label,
+            shade: x.and_then(slot),
+            pts,
         });
-        curves.push(Curve { label, shade, pts });
     }
     let mut written = Vec::new();
     let p = out.join("force_curves.png");
     save(
         &p,
-        1100,
-        900,
+        1150,
+        950,
         &ForceCurves {
             title: format!(
-                "Cutting force vs time (window-averaged) per run{}",
+                "Cutting force vs time per run (window-averaged){}",
                 if axis_name.is_empty() {
                     String::new()
                 } else {
-                    format!(", by {axis_name}")
+                    format!(", by {}", style::label(&axis_name))
                 }
             ),
             curves,
@@ -337,44 +504,87 @@ pub fn sweep_figures(
     )?;
     written.push(p);
     // Peaks and face roughness vs the first swept parameter; unswept runs as reference lines.
-    let blue = RGBColor(31, 119, 180);
-    let red = RGBColor(214, 39, 40);
-    let green = RGBColor(44, 160, 44);
-    let mut pk: Vec<Series> = vec![
-        ("peak radial F_n".into(), blue, vec![]),
-        ("peak tangential F_t".into(), red, vec![]),
-        ("peak resultant F".into(), green, vec![]),
-    ];
+    let mut pk: Vec<TSeries> = [
+        "peak radial force F_n",
+        "peak tangential force F_t",
+        "peak resultant force F",
+    ]
+    .iter()
+    .enumerate()
+    .map(|(i, n)| TSeries {
+        name: (*n).to_string(),
+        colour: style::colour(i),
+        pts: vec![],
+        show_raw: true,
+    })
+    .collect();
     let mut refs = Vec::new();
-    let mut ra = vec![("Ra_c (mean of azimuths)".to_string(), blue, vec![])];
+    let mut ra = vec![TSeries {
+        name: "Ra_c of the rendered faces".into(),
+        colour: style::colour(0),
+        pts: vec![],
+        show_raw: true,
+    }];
     let mut ra_refs = Vec::new();
-    let mut notes = Vec::new();
+    let mut modes: Vec<(f64, String)> = Vec::new();
+    let mut replicates = 0usize;
     for (k, c) in cases.iter().enumerate() {
         let vals =
             ["peak_radial_n", "peak_tangential_n", "peak_resultant_n"].map(|n| num(results, k, n));
         let rac = num(results, k, "ra_c_um");
         let mode = results.get(k, "fracture_mode").unwrap_or("").to_string();
+        // The run's faces, one Ra_c per azimuth (its scores.csv), else the mean in results.
+        let per_face: Vec<f64> =
+            Table::read_csv(&out.join("runs").join(&c.name).join("scores.csv"))
+                .ok()
+                .map(|t| {
+                    let ok = |i: usize| t.get(i, "status").is_none_or(|x| x == "ok");
+                    t.f64_column("ra_c_um")
+                        .map(|v| {
+                            v.into_iter()
+                                .enumerate()
+                                .filter(|(i, _)| ok(*i))
+                                .filter_map(|(_, x)| x.filter(|x| x.is_finite()))
+                                .collect()
+                        })
+                        .unwrap_or_default()
+                })
+                .unwrap_or_default();
         match xval(c) {
             Some(x) => {
                 for (s, v) in pk.iter_mut().zip(vals) {
                     if let Some(v) = v {
-                        s.2.push((x, v));
+                        s.pts.push((x, v));
                     }
                 }
-                if let Some(r) = rac {
-                    ra[0].2.push((x, r));
-                    notes.push((x, r, mode.replace('_', " ")));
+                if per_face.is_empty() {
+                    if let Some(r) = rac {
+                        ra[0].pts.push((x, r));
+                    }
+                } else {
+                    replicates = replicates.max(per_face.len());
+                    ra[0].pts.extend(per_face.iter().map(|r| (x, *r)));
+                }
+                match modes.iter_mut().find(|(mx, _)| (*mx - x).abs() < 1e-9) {
+                    // Replicate runs at one x with different modes: say "mixed".
+                    Some((_, m)) if *m != mode => *m = "mixed".into(),
+                    Some(_) => {}
+                    None => modes.push((x, mode)),
                 }
             }
             None => {
                 let name = results.get(k, "run").unwrap_or(&c.name).to_string();
-                for ((_, col, _), v) in pk.iter().zip(vals) {
+                for (s, v) in pk.iter().zip(vals) {
                     if let Some(v) = v {
-                        refs.push((name.clone(), *col, v));
+                        refs.push((name.clone(), s.colour, v));
                     }
                 }
                 if let Some(r) = rac {
-                    ra_refs.push((format!("{name} ({mode})"), RGBColor(20, 20, 20), r));
+                    ra_refs.push((
+                        format!("{name} ({})", mode_words(&mode)),
+                        RGBColor(20, 20, 20),
+                        r,
+                    ));
                 }
             }
         }
@@ -400,41 +610,60 @@ pub fn sweep_figures(
             )
         })
         .collect();
+    let runs_per_x = {
+        let st = style::by_x(&pk[0].pts);
+        st.iter().map(|q| q.3).max().unwrap_or(0)
+    };
+    let x_desc = if axis_name.is_empty() {
+        "run".to_string()
+    } else {
+        style::label(&axis_name)
+    };
     let p = out.join("peak_forces.png");
     save(
         &p,
-        900,
-        600,
+        950,
+        650,
         &Trend {
             title: "Peak cutting forces".into(),
-            x_desc: if axis_name.is_empty() {
-                "run".into()
-            } else {
-                axis_name.clone()
-            },
-            y_desc: "peak force (N, window-averaged)".into(),
+            x_desc: x_desc.clone(),
+            y_desc: "peak force, window-averaged (N)".into(),
             series: pk,
             refs,
-            notes: Vec::new(),
+            modes: Vec::new(),
+            subtitle: if runs_per_x > 1 {
+                format!(
+                    "markers: mean of the runs at each value (up to {runs_per_x}); bars: ± 1 SD; \
+                     lines join neighbouring values only"
+                )
+            } else {
+                "markers: one run per value; lines join neighbouring values only, not values \
+                 that were not run"
+                    .into()
+            },
         },
     )?;
     written.push(p);
     let p = out.join("face_ra_c.png");
     save(
         &p,
-        900,
-        600,
+        950,
+        650,
         &Trend {
             title: "Rendered face roughness and fracture mode".into(),
-            x_desc: if axis_name.is_empty() {
-                "run".into()
-            } else {
-                axis_name
-            },
+            x_desc,
             y_desc: "Ra_c (µm)".into(),
             series: ra,
             refs: ra_refs,
-            notes,
+            modes,
+            subtitle: if replicates > 1 {
+                format!(
+                    "open circles: each rendered face (up to {replicates} per value: azimuths, \
+                     runs); marker: their mean, its shape the fracture mode; bars: ± 1 SD"
+                )
+            } else {
+                "marker: the face's Ra_c, its shape the fracture mode".into()
+            },
         },
     )?;
     written.push(p);
