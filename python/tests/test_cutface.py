@@ -231,6 +231,27 @@ def test_score_folder_of_a_folder_equals_cli(tmp_path):
     same(cutface.score_folder(folder, um_per_px=7.5, as_frame=False), want)
 
 
+def test_score_folder_warns_as_the_cli(tmp_path):
+    """Two listed images, one image not listed, one row naming a missing file."""
+    header, *rows = (ROOT / MANIFEST).read_text().splitlines()
+    listed = []
+    for line in rows[:2]:
+        path, rest = line.split(",", 1)
+        src = ROOT / "fixtures/sections" / path
+        (tmp_path / src.name).write_bytes(src.read_bytes())
+        listed.append(f"{src.name},{rest}")
+    listed.append("missing.jpg," + rows[2].split(",", 1)[1])
+    m = tmp_path / "manifest.csv"
+    m.write_text("\n".join([header] + listed) + "\n")
+    (tmp_path / "extra.jpg").write_bytes((ROOT / SECTION).read_bytes())
+    _, _, err = cli("score", tmp_path, "--manifest", m, "--out", tmp_path / "s.csv", ok=False)
+    with pytest.warns(UserWarning) as w:
+        rows = cutface.score_folder(tmp_path, manifest=m, as_frame=False)
+    got = [str(x.message) for x in w]
+    assert got == [l.removeprefix("cutface: warning: ") for l in err.splitlines() if "warning" in l]
+    assert len(got) == 2 and len(rows) == 3
+
+
 @pytest.mark.skipif(pd is None, reason="pandas not installed")
 def test_score_folder_dataframe(folder_scores):
     csv_file, want = folder_scores
