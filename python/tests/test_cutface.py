@@ -73,16 +73,16 @@ def same(a, b, path="", rel=1e-12):
         assert a == b and type(a) is type(b), (path, a, b)
 
 
-def write_png(path, rgb):
-    """A minimal RGB PNG writer (no imaging library needed)."""
-    h, w, _ = rgb.shape
-    raw = b"".join(b"\x00" + rgb[y].tobytes() for y in range(h))
+def write_png(path, pixels):
+    """A minimal PNG writer (no imaging library needed): H×W×3 as RGB, H×W as gray."""
+    h, w = pixels.shape[:2]
+    raw = b"".join(b"\x00" + pixels[y].tobytes() for y in range(h))
 
     def chunk(kind, data):
         crc = zlib.crc32(kind + data) & 0xFFFFFFFF
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", crc)
 
-    ihdr = struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)
+    ihdr = struct.pack(">IIBBBBB", w, h, 8, 2 if pixels.ndim == 3 else 0, 0, 0, 0)
     Path(path).write_bytes(
         b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b"")
     )
@@ -150,18 +150,39 @@ def test_array_input_equals_png_file(tmp_path):
     )
 
 
-def test_gray_array_and_bad_arrays():
+def cli_row(tmp_path, image, *flags):
+    """The command's JSON row for one image file (its outputs named after the image)."""
+    out = tmp_path / Path(image).stem
+    cli("score", image, *flags, "--json", f"{out}.json", "--out", f"{out}.csv", "--quiet")
+    return json.loads(Path(f"{out}.json").read_text())[0]
+
+
+def test_gray_and_strided_arrays_equal_cli_on_their_png(tmp_path):
     rgb = cutface.load_image(SECTION)
+    # A gray array scores as the command scores the same pixels in a gray PNG.
     gray = np.ascontiguousarray(rgb[:, :, 1])
-    r = cutface.score(gray, channel="gray")
-    assert r["channel"] == "gray" and r["width_px"] == rgb.shape[1]
+    write_png(tmp_path / "gray.png", gray)
+    want = cli_row(tmp_path, tmp_path / "gray.png", "--channel", "gray")
+    got = cutface.score(gray, channel="gray", sample="gray")
+    same(without(got, "profile", "path"), without(want, "path"))
+    assert got["channel"] == "gray" and got["width_px"] == rgb.shape[1]
+    # A strided view (mirrored columns) is read as the values it shows.
+    flipped = rgb[:, ::-1, :]
+    assert not flipped.flags["C_CONTIGUOUS"]
+    write_png(tmp_path / "flipped.png", flipped)
+    want = cli_row(tmp_path, tmp_path / "flipped.png", "--um-per-px", "7.5")
+    got = cutface.score(flipped, um_per_px=7.5, sample="flipped")
+    same(without(got, "profile", "path"), without(want, "path"))
+
+
+def test_bad_arrays_raise():
+    rgb = cutface.load_image(SECTION)
     with pytest.raises(cutface.Error, match="dtype uint8"):
         cutface.score(rgb.astype(np.float32))
-    with pytest.raises(cutface.Error, match="expected shape"):
+    with pytest.raises(cutface.Error, match=r"expected shape \(height, width, 3\) or \(height, width\), got \[10, 10, 4\]"):
         cutface.score(np.zeros((10, 10, 4), np.uint8))
-    # A strided view is read as the values it shows.
-    flipped = rgb[:, ::-1, :]
-    assert cutface.score(flipped)["width_px"] == rgb.shape[1]
+    with pytest.raises(TypeError, match="file path or a numpy uint8 array"):
+        cutface.score(3.5)
 
 
 # --- errors ------------------------------------------------------------------------------
@@ -359,12 +380,24 @@ def test_validate_equals_cli_json(tmp_path):
 
 
 def test_validate_writes_the_cli_files(tmp_path):
-    out = tmp_path / "v"
+    """With `out`, the command's files: the same report, history and plot bytes (only the
+    folder in the plot paths and the history's clock time differ)."""
+    _, text, _ = cli("validate", "--measured", BENCH, "--model", MODEL, "--effects", EFFECTS,
+                     "--out", tmp_path / "cli", "--json")
+    want = json.loads(text)
+    out = tmp_path / "py"
     r = cutface.validate(BENCH, MODEL, effects=[EFFECTS], out=out)
-    assert (out / "report.json").exists() and (out / "history.jsonl").exists()
-    assert r["history_entry"]["run"] == 1
-    assert any(p.endswith(".png") for p in r["plots"])
     same(json.loads((out / "report.json").read_text()), r)
+    assert r["history_entry"]["run"] == 1
+    assert [Path(p).name for p in r["plots"]] == [Path(p).name for p in want["plots"]]
+    assert r["plots"] and all(p.startswith(str(out)) for p in r["plots"])
+    for p in want["plots"]:
+        assert (out / Path(p).name).read_bytes() == Path(p).read_bytes(), p
+    same(without(r, "plots", "history_entry"), without(want, "plots", "history_entry"))
+    same(without(r["history_entry"], "time"), without(want["history_entry"], "time"))
+    (got_line,) = (out / "history.jsonl").read_text().splitlines()
+    (want_line,) = (tmp_path / "cli" / "history.jsonl").read_text().splitlines()
+    same(without(json.loads(got_line), "time"), without(json.loads(want_line), "time"))
 
 
 def test_validate_errors_are_the_cli_messages(tmp_path):
