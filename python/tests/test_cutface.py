@@ -175,6 +175,17 @@ def test_gray_and_strided_arrays_equal_cli_on_their_png(tmp_path):
     same(without(got, "profile", "path"), without(want, "path"))
 
 
+def test_qc_failed_section_is_returned_as_the_cli_row(tmp_path):
+    """A section the quality check fails is a row (`status == "failed"`), not an exception."""
+    flags = ["--qc-fail-contrast", "500", "--qc-warn-contrast", "600"]
+    code, _, _ = cli("score", SECTION, *flags, "--json", tmp_path / "s.json", "--out", tmp_path / "s.csv", ok=False)
+    assert code == 1
+    want = json.loads((tmp_path / "s.json").read_text())[0]
+    got = cutface.score(SECTION, qc_fail_contrast=500, qc_warn_contrast=600)
+    same(without(got, "profile"), want)
+    assert got["status"] == "failed" and got["error"].startswith("qc failed: ")
+
+
 def test_bad_arrays_raise():
     rgb = cutface.load_image(SECTION)
     with pytest.raises(cutface.Error, match="dtype uint8"):
