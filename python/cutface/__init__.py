@@ -144,7 +144,8 @@ def score_folder(folder=None, manifest=None, *, as_frame=None, **options):
     CSV or a list of them (read as one). ``options``: ``um_per_px``, ``threads``,
     ``follow_links``, ``max_pixels``, ``max_decode_bytes``, ``memory_budget_mb`` and the
     section parameters of :func:`score`. Returns a DataFrame (a list of dicts without pandas
-    or with ``as_frame=False``).
+    or with ``as_frame=False``). The command's warnings about the manifest (images it does not
+    list, rows naming files not scored) are issued as :class:`UserWarning`.
     """
     rows = _native.score_folder(_paths(folder), _paths(manifest), **options)
     return _frame(rows, as_frame)
@@ -190,8 +191,9 @@ def validate(measured, model="analytic", **options):
     without dashes — ``with_`` (``--with``; a name or a list), ``effects``, ``candidate``,
     ``no_search``, ``condition``, ``covariate``, ``observable``, ``where``, ``folds``,
     ``level``, ``seed``, ``sigma_rel``, ``sigma_abs`` — and ``out``: a folder for the
-    command's files (plots unless ``no_plots``, ``history.jsonl`` unless ``no_history``,
-    ``report.json``); without ``out`` nothing is written.
+    command's files (plots in ``plot_format``, ``"png"`` or ``"svg"``, unless ``no_plots``;
+    ``history.jsonl`` unless ``no_history``; ``report.json``); without ``out`` nothing is
+    written.
     """
     if "with" in options:
         options["with_"] = options.pop("with")
