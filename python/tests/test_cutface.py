@@ -111,6 +111,12 @@ def test_score_section_params_equal_cli_flags(tmp_path):
     got = cutface.score(SECTION, edge="pixel", sigma=3, channel="gray", morph_radius=2, flat_field=False)
     same(without(got, "profile"), want)
     assert got["channel"] == "gray"
+    # A crop box as four integers is the flag's x0,y0,x1,y1; flat_field takes "on"/"off" too.
+    cli("score", SECTION, "--crop", "300,200,850,400", "--flat-field", "on", "--json", tmp_path / "c.json", "--quiet")
+    want = json.loads((tmp_path / "c.json").read_text())[0]
+    got = cutface.score(SECTION, crop=[300, 200, 850, 400], flat_field="on")
+    same(without(got, "profile"), want)
+    assert (got["crop_x0"], got["crop_y0"], got["crop_x1"], got["crop_y1"]) == (300, 200, 850, 400)
 
 
 def test_profile_equals_cli_profiles_csv(tmp_path):
