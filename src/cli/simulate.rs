@@ -77,8 +77,9 @@ pub struct SimulateArgs {
     /// job); on a terminal a bar is shown instead. 0 prints one at every force sample.
     #[arg(long, default_value_t = 5.0)]
     progress_every: f64,
-    /// With a sweep: also write a self-contained HTML report of the sweep folder (curves, the
-    /// runs, its figures) here, after the sweep's own outputs.
+    /// With a sweep, or with `--plan PLAN --merge` (or a plan run whole): also write a
+    /// self-contained HTML report of the sweep folder (curves, the runs, its figures) here,
+    /// after the sweep's own outputs. Not with a shard or one index: the merge reports.
     #[arg(long, value_name = "FILE")]
     report: Option<PathBuf>,
     /// The section pipeline's parameters for scoring the cut faces: the same flags, defaults
@@ -126,6 +127,13 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
         }
         if a.speed_check {
             bail!("--speed-check runs one shear scenario; it does not combine with --plan");
+        }
+        if a.report.is_some() {
+            bail!(
+                "--report: writing a plan runs nothing, so there is nothing to report yet; give \
+                 --report with `--plan {} --merge` (or with the plan run whole)",
+                plan.display()
+            );
         }
         return write_plan(&a, &axes, section, plan);
     }
@@ -601,6 +609,17 @@ fn plan_run(a: &SimulateArgs, path: &Path) -> anyhow::Result<ExitCode> {
     if a.speed_check {
         bail!("--speed-check runs one shear scenario; it does not combine with --plan");
     }
+    if let Some(r) = &a.report {
+        if a.shard.is_some() || a.index.is_some() {
+            bail!(
+                "--report: a shard or one index is part of a sweep; give --report with \
+                 `--plan {} --merge`, which reports every complete run",
+                path.display()
+            );
+        }
+        super::report::check_html(r, "--report")?;
+        super::util::check_outputs(&[("--report", Some(r.as_path()))])?;
+    }
     let plan = sw::Plan::read(path)?;
     cutface::safe_out::protect(path);
     super::util::protect(plan.runs.iter().map(|r| r.config.as_path()));
@@ -609,7 +628,12 @@ fn plan_run(a: &SimulateArgs, path: &Path) -> anyhow::Result<ExitCode> {
     cutface::safe_out::own_dir(&plan.out);
     let cases = plan.cases();
     if a.merge {
-        return merge(path, &plan, &cases);
+        let code = merge(path, &plan, &cases)?;
+        if let Some(r) = &a.report {
+            super::report::write_report(&[plan.out.clone()], r)?;
+            println!("wrote {}", r.display());
+        }
+        return Ok(code);
     }
     let sel = match (&a.shard, a.index) {
         (Some(s), _) => Selection::parse_shard(s)?,
@@ -644,7 +668,12 @@ fn plan_run(a: &SimulateArgs, path: &Path) -> anyhow::Result<ExitCode> {
     if sel == Selection::All {
         let rep = sw::run_sweep(&cases, &plan.axes, &opts)?;
         print_missing(&rep);
-        return Ok(print_sweep(&rep, &plan.out));
+        let code = print_sweep(&rep, &plan.out);
+        if let Some(r) = &a.report {
+            super::report::write_report(&[plan.out.clone()], r)?;
+            println!("wrote {}", r.display());
+        }
+        return Ok(code);
     }
     let reps = sw::run_cases(&cases, &plan.axes, &indices, &opts)?;
     let failed = reps.iter().filter(|c| c.error.is_some()).count();

@@ -135,11 +135,25 @@ fn shards_and_indexes_merge_to_the_single_process_bytes() {
     run_ok(d.path(), &["simulate", "--plan", "b.json", "--index", "1"]);
     let i2 = run_ok(d.path(), &["simulate", "--plan", "b.json", "--index", "2"]);
     assert!(i2.contains("(finished earlier, skipped)"), "{i2}");
-    let merged = run_ok(d.path(), &["simulate", "--plan", "b.json", "--merge"]);
+    let merged = run_ok(
+        d.path(),
+        &[
+            "simulate", "--plan", "b.json", "--merge", "--report", "b.html",
+        ],
+    );
     assert!(
         merged.contains("3 of 3 run(s) complete, 0 failed, 0 missing"),
         "{merged}"
     );
+    // --report with --merge writes the sweep's page (it was once ignored without a word).
+    let html = String::from_utf8(read(&d.path().join("b.html"))).unwrap();
+    for run in ["deg_30", "deg_50", "deg_75"] {
+        assert!(
+            html.contains(&format!("cut_small__blade_angle_{run}")),
+            "{run}"
+        );
+    }
+    assert!(html.contains("<svg"), "the sweep's figures are inline SVG");
     assert_same_merged(&d.path().join("a"), &d.path().join("b"));
     // Who ran what is in timings.csv, not in the results.
     let tm = Table::read_csv(&d.path().join("b/timings.csv")).unwrap();
@@ -281,6 +295,26 @@ fn bad_plan_use_is_refused_with_a_clear_message() {
             "not a sweep plan",
         ),
         (vec!["simulate", "--plan", "missing.json"], "missing.json"),
+        (
+            vec![
+                "simulate", "--plan", "a.json", "--shard", "0/2", "--report", "r.html",
+            ],
+            "give --report with",
+        ),
+        (
+            vec![
+                "simulate",
+                "--config",
+                cfg,
+                "--sweep",
+                "blade_angle_deg=30,75",
+                "--plan",
+                "p.json",
+                "--report",
+                "r.html",
+            ],
+            "nothing to report yet",
+        ),
         (
             vec![
                 "slurm", "--plan", "a.json", "--out", "j.sh", "--shards", "3",
