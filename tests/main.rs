@@ -1,5 +1,6 @@
 //! The one integration-test binary; each module tests one area end to end.
 
+mod bend;
 mod browser;
 mod cut;
 mod fuzz;

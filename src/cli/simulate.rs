@@ -244,6 +244,17 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
         r.run.bonds_broken_tensile,
         r.bonds_broken_shear
     );
+    if let experiment::Test::Bend(b) = &prep.test {
+        let f = experiment::bend::failure(&prep.system, b);
+        println!(
+            "bending: bonds broke mostly {} ({} on the tension side at mid-span, {} under the tip, {} towards the supports; {:.0} % in tension)",
+            f.location.replace('_', " "),
+            f.tension_side_mid_span,
+            f.under_the_tip,
+            f.at_the_supports,
+            100.0 * f.tensile_share
+        );
+    }
     println!(
         "{} steps in {:.2} s: {:.3e} particle-steps/s; outputs in {} ({}, {}, {}, {}, {})",
         r.run.steps,

@@ -8,6 +8,7 @@
 //! Above the renderer and the scorer in the crate's dependency graph: a cut's face is rendered by
 //! [`crate::render`] and scored by [`crate::section`], the same code as photos.
 
+pub mod bend;
 pub mod calibrate;
 pub mod cut;
 pub mod driver;
@@ -25,10 +26,10 @@ pub use driver::{
     RunStatus, Schedule,
 };
 pub use scenario::{
-    build_system, tool_material, Axis, BondPairConfig, BondsConfig, Built, ClampConfig, ClampEnds,
-    ClampRegion, ContactLawKind, ContactPairConfig, ContactsConfig, GeometryConfig, GeometryFormat,
-    MaterialsConfig, OutputConfig, Scenario, ScenarioFile, ShearConfig, SimulationConfig,
-    WallConfig, WallShape, TOOL_MATERIAL_NAME,
+    build_system, tool_material, Axis, BendConfig, BondPairConfig, BondsConfig, Built, ClampConfig,
+    ClampEnds, ClampRegion, ContactLawKind, ContactPairConfig, ContactsConfig, GeometryConfig,
+    GeometryFormat, MaterialsConfig, OutputConfig, Scenario, ScenarioFile, ShearConfig,
+    SimulationConfig, WallConfig, WallShape, TOOL_MATERIAL_NAME,
 };
 pub use setup::{
     check_runnable, preflight, prepare, Estimate, Prepared, Test, MAX_STEPS_UNCONFIRMED,

@@ -386,6 +386,51 @@ impl Default for ShearConfig {
     }
 }
 
+/// `[bend]`: the study's calibration test, three-point bending (see [`super::bend`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BendConfig {
+    /// Distance between the two supports' axes, m. Default 20e-3 (set it to your bench's).
+    pub span_m: f64,
+    /// Radius of each round support, m. Default 2.0e-3.
+    pub support_radius_m: f64,
+    /// Radius of the blade's rounded tip, m. Default 0.2e-3.
+    pub tip_radius_m: f64,
+    /// Blade speed along +X, m/s. Default 8.333e-3 (the study's 500 mm/min); a faster speed is
+    /// justified only by the halving check (`cutface simulate --speed-check`).
+    pub blade_speed_m_s: f64,
+    /// Gap between the blade tip and the stalk at t = 0, m. Default 0.05e-3.
+    pub start_gap_m: f64,
+    /// Axial position of mid-span (the blade), m; default the middle of the stalk.
+    pub mid_z_m: Option<f64>,
+    /// Travel after which the test ends, m; default the stalk's depth across the load.
+    pub max_travel_m: Option<f64>,
+    /// The test ends once the force fell below this fraction of the peak... Default 0.5.
+    pub stop_fraction: f64,
+    /// ... and the blade travelled this far past the peak, m. Default 0.3e-3.
+    pub stop_after_peak_m: f64,
+    /// The peak force is the maximum of the force averaged over this much travel, m.
+    /// Default 0.02e-3.
+    pub peak_window_m: f64,
+}
+
+impl Default for BendConfig {
+    fn default() -> Self {
+        BendConfig {
+            span_m: 20.0e-3,
+            support_radius_m: 2.0e-3,
+            tip_radius_m: 0.2e-3,
+            blade_speed_m_s: 500.0e-3 / 60.0,
+            start_gap_m: 0.05e-3,
+            mid_z_m: None,
+            max_travel_m: None,
+            stop_fraction: 0.5,
+            stop_after_peak_m: 0.3e-3,
+            peak_window_m: 0.02e-3,
+        }
+    }
+}
+
 /// `[[walls]]`: a box or a rectangle with a rigid motion.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -456,6 +501,8 @@ pub struct Scenario {
     /// `[shear]`: the shear test; without it (and without `[tool]`) the scenario runs for
     /// `end_time_s`.
     pub shear: Option<ShearConfig>,
+    /// `[bend]`: the study's calibration test (three-point bending).
+    pub bend: Option<BendConfig>,
     /// `[tool]`: the cutting tool; with it the scenario is the cutting test.
     pub tool: Option<super::cut::tool::ToolConfig>,
     /// `[cut]`: the cutting test's kinematics, end and face scoring (defaults when absent).
@@ -513,7 +560,7 @@ impl Scenario {
         })?;
         // A scenario with no test, no walls and no stated end time measures nothing: an empty
         // file would otherwise run a default stalk in empty space and report `completed`.
-        if s.shear.is_none() && s.tool.is_none() && s.walls.is_empty() {
+        if s.shear.is_none() && s.bend.is_none() && s.tool.is_none() && s.walls.is_empty() {
             let value: toml::Value = toml::from_str(text).unwrap_or(toml::Value::Integer(0));
             let end_given = value
                 .get("simulation")
@@ -523,7 +570,7 @@ impl Scenario {
                 return Err(Error::parse(
                     path,
                     None,
-                    "nothing to run: no test (`[shear]` or `[tool]`), no `[[walls]]` and no `[simulation] end_time_s` for a free run",
+                    "nothing to run: no test (`[shear]`, `[bend]` or `[tool]`), no `[[walls]]` and no `[simulation] end_time_s` for a free run",
                 ));
             }
         }
@@ -638,6 +685,32 @@ impl Scenario {
             }
             non_negative("shear.stop_after_peak_m", s.stop_after_peak_m)?;
             non_negative("shear.peak_window_m", s.peak_window_m)?;
+        }
+        if let Some(b) = &self.bend {
+            positive("bend.span_m", b.span_m)?;
+            positive("bend.support_radius_m", b.support_radius_m)?;
+            positive("bend.tip_radius_m", b.tip_radius_m)?;
+            positive("bend.blade_speed_m_s", b.blade_speed_m_s)?;
+            non_negative("bend.start_gap_m", b.start_gap_m)?;
+            if let Some(t) = b.max_travel_m {
+                positive("bend.max_travel_m", t)?;
+            }
+            if let Some(z) = b.mid_z_m {
+                if !z.is_finite() {
+                    return Err(Error::param("bend.mid_z_m", "must be finite"));
+                }
+            }
+            if !(b.stop_fraction >= 0.0 && b.stop_fraction < 1.0) {
+                return Err(Error::param("bend.stop_fraction", "must be in [0, 1)"));
+            }
+            non_negative("bend.stop_after_peak_m", b.stop_after_peak_m)?;
+            non_negative("bend.peak_window_m", b.peak_window_m)?;
+            if self.shear.is_some() || self.tool.is_some() {
+                return Err(Error::param(
+                    "bend",
+                    "a scenario is one test: the bending test (`[bend]`), the shear test (`[shear]`) or a cut (`[tool]`)",
+                ));
+            }
         }
         if let Some(t) = &self.tool {
             t.validate()?;

@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use super::bend::{add_bend_fixture, BendFixture};
 use super::cut::{add_cut_fixture, CutFixture, StalkGeometry};
 use super::scenario::{build_system, Scenario};
 use super::shear::{add_shear_fixture, ShearFixture};
@@ -15,6 +16,8 @@ use crate::sim::{System, TimeStepLimits};
 pub enum Test {
     /// The shear test ([`super::shear::ForceTest`]).
     Shear(ShearFixture),
+    /// The study's calibration test, three-point bending (`[bend]`).
+    Bend(BendFixture),
     /// The cutting test ([`super::cut::run_cut`]).
     Cut(CutFixture),
     /// Run for a fixed time, no measured tool.
@@ -55,6 +58,11 @@ pub fn prepare(sc: &Scenario, base: &Path) -> Result<Prepared> {
             Test::Shear(add_shear_fixture(&mut system, &stalk, cfg)?)
         }
         (None, Some(_)) => Test::Cut(add_cut_fixture(&mut system, sc, base)?),
+        (None, None) if sc.bend.is_some() => {
+            let cfg = sc.bend.as_ref().expect("checked");
+            let stalk = StalkGeometry::of(&system);
+            Test::Bend(add_bend_fixture(&mut system, &stalk, cfg)?)
+        }
         (None, None) => Test::Free {
             end_time_s: sc.simulation.end_time_s,
         },
@@ -93,6 +101,7 @@ impl Estimate {
     pub fn of(prep: &Prepared, threads: usize) -> Estimate {
         let end = match prep.test {
             Test::Shear(f) => f.max_travel_m / f.speed_m_s,
+            Test::Bend(b) => b.press.max_travel_m / b.press.speed_m_s,
             Test::Cut(f) => f.max_time_s.max(f.end_time_s),
             Test::Free { end_time_s } => end_time_s,
         };

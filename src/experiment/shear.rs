@@ -250,6 +250,7 @@ pub struct RunResult {
 pub fn run(prep: &mut Prepared, opts: RunOptions<'_>) -> Result<RunResult> {
     let protocol = match prep.test {
         Test::Shear(f) => ForceTest::shear(f),
+        Test::Bend(b) => ForceTest::shear(b.press),
         Test::Free { end_time_s } => ForceTest::free(end_time_s),
         Test::Cut(_) => {
             return Err(Error::param(
@@ -332,6 +333,14 @@ pub fn write_results(dir: &Path, sc: &Scenario, prep: &Prepared, r: &RunResult) 
     if let Some(o) = result.as_object_mut() {
         o.remove("samples");
     }
+    // The bending test says where the bonds broke.
+    if let (Test::Bend(b), Some(o)) = (&prep.test, result.as_object_mut()) {
+        let f = super::bend::failure(&prep.system, b);
+        o.insert(
+            "bend_failure".into(),
+            serde_json::to_value(f).map_err(|e| Error::Sim(e.to_string()))?,
+        );
+    }
     let summary = serde_json::json!({
         "scenario": sc,
         "time_step_limits": prep.limits,
@@ -356,19 +365,31 @@ pub struct SpeedCheck {
 
 /// Runs the shear test at its speed and at half of it.
 pub fn speed_check(sc: &Scenario, base: &Path, threads: usize) -> Result<SpeedCheck> {
-    let Some(shear) = sc.shear else {
-        return Err(Error::param(
-            "shear",
-            "the speed check needs a `[shear]` scenario",
-        ));
+    let speed = match (sc.shear, sc.bend) {
+        (Some(s), _) => s.blade_speed_m_s,
+        (None, Some(b)) => b.blade_speed_m_s,
+        (None, None) => {
+            return Err(Error::param(
+                "shear",
+                "the speed check needs a `[shear]` or `[bend]` scenario",
+            ))
+        }
     };
     let mut peaks = [0.0; 2];
     for (k, f) in [1.0, 0.5].into_iter().enumerate() {
         let mut s = sc.clone();
-        s.shear = Some(ShearConfig {
-            blade_speed_m_s: shear.blade_speed_m_s * f,
-            ..shear
-        });
+        if let Some(shear) = sc.shear {
+            s.shear = Some(ShearConfig {
+                blade_speed_m_s: shear.blade_speed_m_s * f,
+                ..shear
+            });
+        }
+        if let Some(bend) = sc.bend {
+            s.bend = Some(super::scenario::BendConfig {
+                blade_speed_m_s: bend.blade_speed_m_s * f,
+                ..bend
+            });
+        }
         // Same sampling in travel, not in time.
         s.output.force_interval_s = sc.output.force_interval_s / f;
         let mut prep = prepare(&s, base)?;
@@ -381,7 +402,7 @@ pub fn speed_check(sc: &Scenario, base: &Path, threads: usize) -> Result<SpeedCh
         peaks[k] = r.peak_force_n;
     }
     Ok(SpeedCheck {
-        speed_m_s: shear.blade_speed_m_s,
+        speed_m_s: speed,
         peak_n: peaks[0],
         peak_half_n: peaks[1],
         relative_change: (peaks[0] - peaks[1]).abs() / peaks[1],

@@ -1,0 +1,251 @@
+//! The study's calibration test, three-point bending (`[bend]`), end to end through
+//! `cutface simulate`: a bonded lattice beam against beam theory, where a stalk breaks, and the
+//! same output at 1 and 2 threads.
+
+use crate::util;
+use cutface::table::Table;
+use std::fmt::Write;
+use std::path::Path;
+
+/// Sphere radius, m.
+const R: f64 = 2.5e-4;
+/// Lattice spacing: 2 % more than touching, so bonded neighbours carry their load through the
+/// bond alone (no contact adds stiffness on the compressed side at these strains).
+const D: f64 = 2.0 * R * 1.02;
+/// Bond normal and shear stiffness per area, N/m³ (kn = k̄n·π·R², R_B = R).
+const KN_BAR: f64 = 2.0e10;
+const KS_BAR: f64 = 1.0e10;
+
+/// Writes a simple cubic lattice beam of `nx` × `ny` × `nz` spheres (x is the load's
+/// direction, z the beam's axis) with a bond between every pair of nearest neighbours, and a
+/// `[bend]` scenario pressing it at mid-span over supports `span_cells` spacings apart.
+fn write_beam(dir: &Path, nx: usize, ny: usize, nz: usize, span_cells: usize) {
+    let id = |i: usize, j: usize, k: usize| 1 + i + nx * (j + ny * k);
+    let mut parts = String::from("id type x y z radius fixed\n");
+    let mut bonds = String::from("id1 id2\n");
+    let c = |n: usize, i: usize| (i as f64 - 0.5 * (n as f64 - 1.0)) * D;
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let _ = writeln!(
+                    parts,
+                    "{} 1 {:e} {:e} {:e} {R:e} 0",
+                    id(i, j, k),
+                    c(nx, i),
+                    c(ny, j),
+                    k as f64 * D + R
+                );
+                if i + 1 < nx {
+                    let _ = writeln!(bonds, "{} {}", id(i, j, k), id(i + 1, j, k));
+                }
+                if j + 1 < ny {
+                    let _ = writeln!(bonds, "{} {}", id(i, j, k), id(i, j + 1, k));
+                }
+                if k + 1 < nz {
+                    let _ = writeln!(bonds, "{} {}", id(i, j, k), id(i, j, k + 1));
+                }
+            }
+        }
+    }
+    std::fs::write(dir.join("beam.txt"), parts).unwrap();
+    std::fs::write(dir.join("beam_bonds.txt"), bonds).unwrap();
+    let kn = KN_BAR * std::f64::consts::PI * R * R;
+    let ks = KS_BAR * std::f64::consts::PI * R * R;
+    let scenario = format!(
+        r#"[simulation]
+contact_law = "linear"
+viscous_damping = false
+local_damping = 0.7
+threads = 2
+
+[geometry]
+file = "beam.txt"
+format = "table"
+bonds_file = "beam_bonds.txt"
+
+[bonds]
+criterion = "force"
+moments = false
+
+[bonds.el_el]
+normal_stiffness_n_m3 = {KN_BAR:e}
+shear_stiffness_n_m3 = {KS_BAR:e}
+normal_strength_pa = 1.0e12
+shear_strength_pa = 1.0e12
+
+[[contacts.pairs]]
+materials = ["el1", "tool"]
+params = {{ normal_stiffness_n_m = {kn:e}, shear_stiffness_n_m = {ks:e} }}
+
+[bend]
+span_m = {span:e}
+support_radius_m = 1.0e-3
+tip_radius_m = 0.5e-3
+blade_speed_m_s = 0.01
+start_gap_m = 0.01e-3
+max_travel_m = 0.26e-3
+
+[output]
+force_interval_s = 1.0e-4
+snapshots = 0
+vtp = false
+"#,
+        span = span_cells as f64 * D
+    );
+    std::fs::write(dir.join("beam.toml"), scenario).unwrap();
+}
+
+/// Least-squares slope of y on x.
+fn slope(pts: &[(f64, f64)]) -> f64 {
+    let n = pts.len() as f64;
+    let (mx, my) = pts
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+/// A bonded lattice beam (4 × 4 spheres across, 48 long, supports 40 spacings apart) in
+/// three-point bending: its stiffness F/δ against Timoshenko beam theory within 15 %.
+///
+/// Reference (by hand, from the lattice): each chain of bonds along the axis carries the area
+/// d², so E = kn/d; I = Σ over chains of d²·x² (x from the neutral axis: 4 chains at each of
+/// ±0.5d, ±1.5d, i.e. I = 20 d⁴); A = 16 d². Shear: the bonds resist tangential displacement at
+/// the contact point with ks, and the spheres are free to turn (no bond moments), which halves
+/// the lattice's shear stiffness — in simple shear γ the axial bonds see γd − dθ and the
+/// transverse ones dθ, minimised at θ = γ/2 — so G = ks/(2d), with κ = 5/6. The contacts of the
+/// tip (one row of 4 spheres) and the supports (4 each, half the load) add 1/(4kc) + 1/(8kc).
+/// δ/F = L³/(48EI) + L/(4κGA) + 3/(8kc).
+#[test]
+fn a_lattice_beam_in_three_point_bending_follows_beam_theory() {
+    let d = tempfile::tempdir().unwrap();
+    let (nx, ny, nz, span) = (4, 4, 48, 40);
+    write_beam(d.path(), nx, ny, nz, span);
+    let o = util::run_in(
+        d.path(),
+        &["simulate", "--config", "beam.toml", "--out", "out", "--yes"],
+    );
+    assert!(o.status.success(), "{}", util::text(&o));
+    let t = Table::read_csv(&d.path().join("out/force.csv")).unwrap();
+    let (tr, fc) = (
+        t.require("travel_m").unwrap(),
+        t.require("force_n").unwrap(),
+    );
+    let pts: Vec<(f64, f64)> = t
+        .rows
+        .iter()
+        .map(|r| (r[tr].parse().unwrap(), r[fc].parse().unwrap()))
+        .collect();
+    let f_end = pts.last().unwrap().1;
+    assert!(f_end > 0.0, "the blade pressed the beam: {pts:?}");
+    let linear: Vec<(f64, f64)> = pts
+        .iter()
+        .copied()
+        .filter(|p| p.1 > 0.2 * f_end && p.1 < 0.9 * f_end)
+        .collect();
+    assert!(linear.len() >= 8, "{linear:?}");
+    let measured = slope(&linear);
+    let kn = KN_BAR * std::f64::consts::PI * R * R;
+    let ks = KS_BAR * std::f64::consts::PI * R * R;
+    let e = kn / D;
+    let g = ks / (2.0 * D);
+    let i_moment = 20.0 * D.powi(4);
+    let area = (nx * ny) as f64 * D * D;
+    let l = span as f64 * D;
+    let compliance =
+        l.powi(3) / (48.0 * e * i_moment) + l / (4.0 * (5.0 / 6.0) * g * area) + 3.0 / (8.0 * kn);
+    let theory = 1.0 / compliance;
+    let rel = (measured - theory) / theory;
+    println!(
+        "lattice beam: F/δ = {measured:.4} N/m, beam theory {theory:.4} N/m ({:+.1} %)",
+        100.0 * rel
+    );
+    assert!(
+        rel.abs() < 0.15,
+        "F/δ {measured} N/m vs theory {theory} N/m ({rel:+.3})"
+    );
+    // Nothing broke, no sphere entered a tool, and the summary says where bonds broke (none).
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.path().join("out/summary.json")).unwrap()).unwrap();
+    assert_eq!(s["result"]["bonds_broken"], 0);
+    assert_eq!(s["result"]["particles_inside_tools_max"], 0);
+    assert_eq!(s["result"]["bend_failure"]["location"], "none");
+}
+
+/// The small stalk on two supports breaks as the study describes its test: on the tension
+/// side (away from the blade) at mid-span, in tension; the run is the same at 1 and 2 threads.
+#[test]
+fn a_stalk_in_bending_breaks_on_the_tension_side_at_mid_span_the_same_on_1_and_2_threads() {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = util::fixtures().join("scenarios/bend_small.toml");
+    let cfg = cfg.to_str().unwrap();
+    let mut forces = Vec::new();
+    for threads in ["1", "2"] {
+        let out = format!("out{threads}");
+        let o = util::run_in(
+            d.path(),
+            &[
+                "simulate",
+                "--config",
+                cfg,
+                "--out",
+                &out,
+                "--threads",
+                threads,
+            ],
+        );
+        assert!(o.status.success(), "{}", util::text(&o));
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            stdout.contains("bending: bonds broke mostly tension side mid span"),
+            "{stdout}"
+        );
+        let s: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(d.path().join(&out).join("summary.json")).unwrap(),
+        )
+        .unwrap();
+        let f = &s["result"]["bend_failure"];
+        assert_eq!(f["location"], "tension_side_mid_span", "{f}");
+        assert!(f["tensile_share"].as_f64().unwrap() > 0.8, "{f}");
+        let n_tension = f["tension_side_mid_span"].as_u64().unwrap();
+        let n_tip = f["under_the_tip"].as_u64().unwrap();
+        assert!(n_tension > 2 * n_tip, "{f}");
+        assert!(s["result"]["peak_force_n"].as_f64().unwrap() > 0.5);
+        assert_eq!(s["result"]["particles_inside_tools_max"], 0);
+        forces.push(std::fs::read(d.path().join(&out).join("force.csv")).unwrap());
+    }
+    assert!(
+        forces[0] == forces[1],
+        "force.csv differs between 1 and 2 threads"
+    );
+}
+
+/// A bending scenario with supports beyond the stalk, or with a second test, is refused with
+/// one line naming the key.
+#[test]
+fn bad_bending_scenarios_are_refused_naming_the_key() {
+    let d = tempfile::tempdir().unwrap();
+    let base = std::fs::read_to_string(util::fixtures().join("scenarios/bend_small.toml")).unwrap();
+    for (edit, key) in [
+        (
+            base.replace("span_m = 8.0e-3", "span_m = 30.0e-3"),
+            "bend.span_m",
+        ),
+        (
+            format!("{base}\n[shear]\nblade_speed_m_s = 0.1\n"),
+            "`bend`",
+        ),
+        (
+            base.replace("tip_radius_m = 0.2e-3", "tip_radius_m = -1.0"),
+            "bend.tip_radius_m",
+        ),
+    ] {
+        std::fs::write(d.path().join("b.toml"), edit).unwrap();
+        let o = util::run_in(d.path(), &["simulate", "--config", "b.toml", "--out", "o"]);
+        assert!(!o.status.success(), "{}", util::text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(key), "{key}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+    }
+}
