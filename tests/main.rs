@@ -1,11 +1,11 @@
 //! The one integration-test binary; each module tests one area end to end.
 
-mod bend;
 mod browser;
 mod cut;
 mod fuzz;
 mod layout;
 mod plan;
+mod protocols;
 mod reliability;
 mod render;
 mod score_cli;

@@ -244,6 +244,15 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
         r.run.bonds_broken_tensile,
         r.bonds_broken_shear
     );
+    if let experiment::Test::Tension(t) = &prep.test {
+        println!(
+            "tension: gauge length {:.3} mm between the clamps ({} particles pulled); peak at an elongation of {:.4} mm, nominal strain {:.3} %",
+            1e3 * t.gauge_length_m,
+            t.moving_particles,
+            1e3 * r.travel_at_peak_m,
+            100.0 * r.travel_at_peak_m / t.gauge_length_m
+        );
+    }
     if let experiment::Test::Bend(b) = &prep.test {
         let f = experiment::bend::failure(&prep.system, b);
         println!(

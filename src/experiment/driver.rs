@@ -48,6 +48,11 @@ pub trait Protocol {
     fn sample(&mut self, sys: &System, walls: Vec<Reaction>, schedule: &mut Schedule) -> Control;
     /// The result, from the final state and the run's statistics.
     fn finish(self, sys: &System, run: RunStats) -> Result<Self::Output>;
+    /// The force the protocol measures at its last sample, N, when it is not a wall's (the
+    /// tensile test's pull on its moving clamp): the progress line shows it.
+    fn measured_force_n(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// How a run ended.
@@ -146,6 +151,17 @@ impl EnergyGuard {
                 let om = Vec3::from_array(w.motion.angular_velocity_rad_s);
                 -(r.force.dot(v) + r.torque.dot(om)) * dt_s
             })
+            .sum()
+    }
+
+    /// The work of the clamps that move (clamped particles with a prescribed velocity, the
+    /// tensile test's pulled end) over `dt_s`, from their forces now, J: a clamp holding a
+    /// particle against the force `f` on it pushes with −f.
+    pub fn clamp_work(sys: &System, dt_s: f64) -> f64 {
+        let p = &sys.particles;
+        (0..p.len())
+            .filter(|&i| p.fixed[i])
+            .map(|i| -p.force[i].dot(p.vel[i]) * dt_s)
             .sum()
     }
 
@@ -345,16 +361,18 @@ pub fn drive<P: Protocol>(
                 .iter_mut()
                 .map(|w| w.take_mean_reaction())
                 .collect();
-            wall_work += EnergyGuard::wall_work(sys, &walls, sys.time_s - last_sample_t);
+            wall_work += EnergyGuard::wall_work(sys, &walls, sys.time_s - last_sample_t)
+                + EnergyGuard::clamp_work(sys, sys.time_s - last_sample_t);
             last_sample_t = sys.time_s;
             if let Some(m) = guard.check(sys, wall_work) {
                 status = RunStatus::Unstable(m);
                 break;
             }
-            let force_n = walls.iter().map(|r| r.force.norm()).fold(0.0, f64::max);
-            peak_force = peak_force.max(force_n);
+            let wall_force = walls.iter().map(|r| r.force.norm()).fold(0.0, f64::max);
             inside_max = inside_max.max(particles_inside_tools(sys));
             let control = protocol.sample(sys, walls, &mut schedule);
+            let force_n = protocol.measured_force_n().unwrap_or(wall_force);
+            peak_force = peak_force.max(force_n);
             if let Some(cb) = opts.progress.as_mut() {
                 cb(&Progress {
                     time_s: sys.time_s,

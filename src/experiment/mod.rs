@@ -16,6 +16,7 @@ pub(crate) mod scenario;
 mod setup;
 pub mod shear;
 pub mod sweep;
+pub mod tension;
 
 pub use calibrate::{
     calibrate, rewrite_strengths, scaled, Adjust, Calibration, CalibrationOptions, Iteration,

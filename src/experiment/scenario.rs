@@ -431,6 +431,36 @@ impl Default for BendConfig {
     }
 }
 
+/// `[tension]`: the axial tensile test (see [`super::tension`]); the clamps are `[clamps]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TensionConfig {
+    /// Speed of the moving clamp (the one at larger z) along +Z, m/s. Default 8.333e-3
+    /// (500 mm/min, the study's bench speed); a faster one needs the halving check.
+    pub pull_speed_m_s: f64,
+    /// Travel after which the test ends, m; default a fifth of the gauge length.
+    pub max_travel_m: Option<f64>,
+    /// The test ends once the force fell below this fraction of the peak... Default 0.5.
+    pub stop_fraction: f64,
+    /// ... and the clamp travelled this far past the peak, m. Default 0.05e-3.
+    pub stop_after_peak_m: f64,
+    /// The peak force is the maximum of the force averaged over this much travel, m.
+    /// Default 0.005e-3.
+    pub peak_window_m: f64,
+}
+
+impl Default for TensionConfig {
+    fn default() -> Self {
+        TensionConfig {
+            pull_speed_m_s: 500.0e-3 / 60.0,
+            max_travel_m: None,
+            stop_fraction: 0.5,
+            stop_after_peak_m: 0.05e-3,
+            peak_window_m: 0.005e-3,
+        }
+    }
+}
+
 /// `[[walls]]`: a box or a rectangle with a rigid motion.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -503,6 +533,8 @@ pub struct Scenario {
     pub shear: Option<ShearConfig>,
     /// `[bend]`: the study's calibration test (three-point bending).
     pub bend: Option<BendConfig>,
+    /// `[tension]`: the axial tensile test (pulls the clamps of `[clamps]` apart).
+    pub tension: Option<TensionConfig>,
     /// `[tool]`: the cutting tool; with it the scenario is the cutting test.
     pub tool: Option<super::cut::tool::ToolConfig>,
     /// `[cut]`: the cutting test's kinematics, end and face scoring (defaults when absent).
@@ -560,7 +592,12 @@ impl Scenario {
         })?;
         // A scenario with no test, no walls and no stated end time measures nothing: an empty
         // file would otherwise run a default stalk in empty space and report `completed`.
-        if s.shear.is_none() && s.bend.is_none() && s.tool.is_none() && s.walls.is_empty() {
+        if s.shear.is_none()
+            && s.bend.is_none()
+            && s.tension.is_none()
+            && s.tool.is_none()
+            && s.walls.is_empty()
+        {
             let value: toml::Value = toml::from_str(text).unwrap_or(toml::Value::Integer(0));
             let end_given = value
                 .get("simulation")
@@ -570,7 +607,7 @@ impl Scenario {
                 return Err(Error::parse(
                     path,
                     None,
-                    "nothing to run: no test (`[shear]`, `[bend]` or `[tool]`), no `[[walls]]` and no `[simulation] end_time_s` for a free run",
+                    "nothing to run: no test (`[shear]`, `[bend]`, `[tension]` or `[tool]`), no `[[walls]]` and no `[simulation] end_time_s` for a free run",
                 ));
             }
         }
@@ -709,6 +746,23 @@ impl Scenario {
                 return Err(Error::param(
                     "bend",
                     "a scenario is one test: the bending test (`[bend]`), the shear test (`[shear]`) or a cut (`[tool]`)",
+                ));
+            }
+        }
+        if let Some(t) = &self.tension {
+            positive("tension.pull_speed_m_s", t.pull_speed_m_s)?;
+            if let Some(m) = t.max_travel_m {
+                positive("tension.max_travel_m", m)?;
+            }
+            if !(t.stop_fraction >= 0.0 && t.stop_fraction < 1.0) {
+                return Err(Error::param("tension.stop_fraction", "must be in [0, 1)"));
+            }
+            non_negative("tension.stop_after_peak_m", t.stop_after_peak_m)?;
+            non_negative("tension.peak_window_m", t.peak_window_m)?;
+            if self.shear.is_some() || self.tool.is_some() || self.bend.is_some() {
+                return Err(Error::param(
+                    "tension",
+                    "a scenario is one test: the tensile test (`[tension]`), the bending test (`[bend]`), the shear test (`[shear]`) or a cut (`[tool]`)",
                 ));
             }
         }

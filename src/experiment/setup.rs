@@ -8,6 +8,7 @@ use super::bend::{add_bend_fixture, BendFixture};
 use super::cut::{add_cut_fixture, CutFixture, StalkGeometry};
 use super::scenario::{build_system, Scenario};
 use super::shear::{add_shear_fixture, ShearFixture};
+use super::tension::{add_tension_fixture, TensionFixture};
 use crate::error::{Error, Result};
 use crate::sim::{System, TimeStepLimits};
 
@@ -18,6 +19,8 @@ pub enum Test {
     Shear(ShearFixture),
     /// The study's calibration test, three-point bending (`[bend]`).
     Bend(BendFixture),
+    /// The axial tensile test (`[tension]`).
+    Tension(TensionFixture),
     /// The cutting test ([`super::cut::run_cut`]).
     Cut(CutFixture),
     /// Run for a fixed time, no measured tool.
@@ -58,6 +61,10 @@ pub fn prepare(sc: &Scenario, base: &Path) -> Result<Prepared> {
             Test::Shear(add_shear_fixture(&mut system, &stalk, cfg)?)
         }
         (None, Some(_)) => Test::Cut(add_cut_fixture(&mut system, sc, base)?),
+        (None, None) if sc.tension.is_some() => {
+            let cfg = sc.tension.as_ref().expect("checked");
+            Test::Tension(add_tension_fixture(&mut system, cfg)?)
+        }
         (None, None) if sc.bend.is_some() => {
             let cfg = sc.bend.as_ref().expect("checked");
             let stalk = StalkGeometry::of(&system);
@@ -102,6 +109,7 @@ impl Estimate {
         let end = match prep.test {
             Test::Shear(f) => f.max_travel_m / f.speed_m_s,
             Test::Bend(b) => b.press.max_travel_m / b.press.speed_m_s,
+            Test::Tension(t) => t.max_travel_m / t.speed_m_s,
             Test::Cut(f) => f.max_time_s.max(f.end_time_s),
             Test::Free { end_time_s } => end_time_s,
         };

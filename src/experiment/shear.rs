@@ -251,6 +251,9 @@ pub fn run(prep: &mut Prepared, opts: RunOptions<'_>) -> Result<RunResult> {
     let protocol = match prep.test {
         Test::Shear(f) => ForceTest::shear(f),
         Test::Bend(b) => ForceTest::shear(b.press),
+        Test::Tension(t) => {
+            return drive(&mut prep.system, super::tension::TensionTest::new(t), opts)
+        }
         Test::Free { end_time_s } => ForceTest::free(end_time_s),
         Test::Cut(_) => {
             return Err(Error::param(
@@ -334,6 +337,12 @@ pub fn write_results(dir: &Path, sc: &Scenario, prep: &Prepared, r: &RunResult) 
         o.remove("samples");
     }
     // The bending test says where the bonds broke.
+    if let (Test::Tension(t), Some(o)) = (&prep.test, result.as_object_mut()) {
+        o.insert(
+            "tension".into(),
+            serde_json::to_value(t).map_err(|e| Error::Sim(e.to_string()))?,
+        );
+    }
     if let (Test::Bend(b), Some(o)) = (&prep.test, result.as_object_mut()) {
         let f = super::bend::failure(&prep.system, b);
         o.insert(
@@ -368,12 +377,15 @@ pub fn speed_check(sc: &Scenario, base: &Path, threads: usize) -> Result<SpeedCh
     let speed = match (sc.shear, sc.bend) {
         (Some(s), _) => s.blade_speed_m_s,
         (None, Some(b)) => b.blade_speed_m_s,
-        (None, None) => {
-            return Err(Error::param(
-                "shear",
-                "the speed check needs a `[shear]` or `[bend]` scenario",
-            ))
-        }
+        (None, None) => match sc.tension {
+            Some(t) => t.pull_speed_m_s,
+            None => {
+                return Err(Error::param(
+                    "shear",
+                    "the speed check needs a `[shear]`, `[bend]` or `[tension]` scenario",
+                ))
+            }
+        },
     };
     let mut peaks = [0.0; 2];
     for (k, f) in [1.0, 0.5].into_iter().enumerate() {
@@ -382,6 +394,12 @@ pub fn speed_check(sc: &Scenario, base: &Path, threads: usize) -> Result<SpeedCh
             s.shear = Some(ShearConfig {
                 blade_speed_m_s: shear.blade_speed_m_s * f,
                 ..shear
+            });
+        }
+        if let Some(t) = sc.tension {
+            s.tension = Some(super::scenario::TensionConfig {
+                pull_speed_m_s: t.pull_speed_m_s * f,
+                ..t
             });
         }
         if let Some(bend) = sc.bend {

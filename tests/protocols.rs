@@ -1,6 +1,7 @@
-//! The study's calibration test, three-point bending (`[bend]`), end to end through
-//! `cutface simulate`: a bonded lattice beam against beam theory, where a stalk breaks, and the
-//! same output at 1 and 2 threads.
+//! The calibration tests end to end through `cutface simulate`: the study's three-point bending
+//! (`[bend]`) — a bonded lattice beam against beam theory, where a stalk breaks, the same output
+//! at 1 and 2 threads — and the axial tensile test (`[tension]`) — a bonded bar's stiffness and
+//! its breaking force against the bond law by hand.
 
 use crate::util;
 use cutface::table::Table;
@@ -17,9 +18,64 @@ const KN_BAR: f64 = 2.0e10;
 const KS_BAR: f64 = 1.0e10;
 
 /// Writes a simple cubic lattice beam of `nx` × `ny` × `nz` spheres (x is the load's
-/// direction, z the beam's axis) with a bond between every pair of nearest neighbours, and a
-/// `[bend]` scenario pressing it at mid-span over supports `span_cells` spacings apart.
+/// direction, z the beam's axis) and a `[bend]` scenario pressing it at mid-span over supports
+/// `span_cells` spacings apart.
 fn write_beam(dir: &Path, nx: usize, ny: usize, nz: usize, span_cells: usize) {
+    write_lattice(dir, nx, ny, nz);
+    let kn = KN_BAR * std::f64::consts::PI * R * R;
+    let ks = KS_BAR * std::f64::consts::PI * R * R;
+    let scenario = format!(
+        r#"{head}
+[bonds.el_el]
+normal_stiffness_n_m3 = {KN_BAR:e}
+shear_stiffness_n_m3 = {KS_BAR:e}
+normal_strength_pa = 1.0e12
+shear_strength_pa = 1.0e12
+
+[[contacts.pairs]]
+materials = ["el1", "tool"]
+params = {{ normal_stiffness_n_m = {kn:e}, shear_stiffness_n_m = {ks:e} }}
+
+[bend]
+span_m = {span:e}
+support_radius_m = 1.0e-3
+tip_radius_m = 0.5e-3
+blade_speed_m_s = 0.01
+start_gap_m = 0.01e-3
+max_travel_m = 0.26e-3
+
+[output]
+force_interval_s = 1.0e-4
+snapshots = 0
+vtp = false
+"#,
+        head = HEAD,
+        span = span_cells as f64 * D
+    );
+    std::fs::write(dir.join("beam.toml"), scenario).unwrap();
+}
+
+/// The scenario's shared head: linear contacts, no dashpots, quasi-static damping, the lattice
+/// from its files, force-only bonds.
+const HEAD: &str = r#"[simulation]
+contact_law = "linear"
+viscous_damping = false
+local_damping = 0.7
+threads = 2
+
+[geometry]
+file = "beam.txt"
+format = "table"
+bonds_file = "beam_bonds.txt"
+
+[bonds]
+criterion = "force"
+moments = false
+"#;
+
+/// Writes `beam.txt` and `beam_bonds.txt`: a simple cubic lattice of `nx` × `ny` × `nz`
+/// spheres at spacing `D`, a bond between every pair of nearest neighbours.
+fn write_lattice(dir: &Path, nx: usize, ny: usize, nz: usize) {
     let id = |i: usize, j: usize, k: usize| 1 + i + nx * (j + ny * k);
     let mut parts = String::from("id type x y z radius fixed\n");
     let mut bonds = String::from("id1 id2\n");
@@ -49,50 +105,6 @@ fn write_beam(dir: &Path, nx: usize, ny: usize, nz: usize, span_cells: usize) {
     }
     std::fs::write(dir.join("beam.txt"), parts).unwrap();
     std::fs::write(dir.join("beam_bonds.txt"), bonds).unwrap();
-    let kn = KN_BAR * std::f64::consts::PI * R * R;
-    let ks = KS_BAR * std::f64::consts::PI * R * R;
-    let scenario = format!(
-        r#"[simulation]
-contact_law = "linear"
-viscous_damping = false
-local_damping = 0.7
-threads = 2
-
-[geometry]
-file = "beam.txt"
-format = "table"
-bonds_file = "beam_bonds.txt"
-
-[bonds]
-criterion = "force"
-moments = false
-
-[bonds.el_el]
-normal_stiffness_n_m3 = {KN_BAR:e}
-shear_stiffness_n_m3 = {KS_BAR:e}
-normal_strength_pa = 1.0e12
-shear_strength_pa = 1.0e12
-
-[[contacts.pairs]]
-materials = ["el1", "tool"]
-params = {{ normal_stiffness_n_m = {kn:e}, shear_stiffness_n_m = {ks:e} }}
-
-[bend]
-span_m = {span:e}
-support_radius_m = 1.0e-3
-tip_radius_m = 0.5e-3
-blade_speed_m_s = 0.01
-start_gap_m = 0.01e-3
-max_travel_m = 0.26e-3
-
-[output]
-force_interval_s = 1.0e-4
-snapshots = 0
-vtp = false
-"#,
-        span = span_cells as f64 * D
-    );
-    std::fs::write(dir.join("beam.toml"), scenario).unwrap();
 }
 
 /// Least-squares slope of y on x.
@@ -248,4 +260,113 @@ fn bad_bending_scenarios_are_refused_naming_the_key() {
         assert!(err.contains(key), "{key}: {err}");
         assert_eq!(err.trim().lines().count(), 1, "{err}");
     }
+}
+
+/// A bonded bar (3 × 3 chains of 20 spheres) pulled apart by its clamped ends: its stiffness is
+/// that of 9 chains of springs in series, and it breaks at the bonds' strength times their
+/// area, 9·σc·π·R² (force criterion, no moments: a chain's bond carries the chain's whole
+/// tension), within 2 %.
+#[test]
+fn a_bonded_bar_in_tension_is_as_stiff_as_its_chains_and_breaks_at_sigma_times_area() {
+    let d = tempfile::tempdir().unwrap();
+    let (nx, ny, nz) = (3, 3, 20);
+    write_lattice(d.path(), nx, ny, nz);
+    let sigma = 1.0e5;
+    let scenario = format!(
+        r#"{HEAD}
+[bonds.el_el]
+normal_stiffness_n_m3 = {KN_BAR:e}
+shear_stiffness_n_m3 = {KS_BAR:e}
+normal_strength_pa = {sigma:e}
+shear_strength_pa = 1.0e12
+
+[clamps]
+length_m = 0.8e-3
+ends = "both"
+
+[tension]
+pull_speed_m_s = 0.005
+max_travel_m = 0.2e-3
+stop_after_peak_m = 0.02e-3
+peak_window_m = 0.0
+
+[output]
+force_interval_s = 2.0e-5
+snapshots = 0
+vtp = false
+"#
+    );
+    std::fs::write(d.path().join("bar.toml"), scenario).unwrap();
+    let o = util::run_in(
+        d.path(),
+        &["simulate", "--config", "bar.toml", "--out", "out", "--yes"],
+    );
+    assert!(o.status.success(), "{}", util::text(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("tension: gauge length"), "{stdout}");
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.path().join("out/summary.json")).unwrap()).unwrap();
+    let res = &s["result"];
+    // The clamps: whole layers at each end.
+    let fixed = res["particles_fixed"].as_u64().unwrap() as usize;
+    assert_eq!(fixed % (2 * nx * ny), 0, "{fixed}");
+    let c = fixed / (2 * nx * ny);
+    assert!(c >= 1 && 2 * c < nz, "{c}");
+    assert_eq!(res["tension"]["moving_particles"], (c * nx * ny) as u64);
+    // Stiffness: each chain has nz − 2c + 1 bonds in series between the clamps.
+    let kn = KN_BAR * std::f64::consts::PI * R * R;
+    let bonds_in_series = (nz - 2 * c + 1) as f64;
+    let k_theory = (nx * ny) as f64 * kn / bonds_in_series;
+    let t = Table::read_csv(&d.path().join("out/force.csv")).unwrap();
+    let (tr, fc) = (
+        t.require("travel_m").unwrap(),
+        t.require("force_n").unwrap(),
+    );
+    let pts: Vec<(f64, f64)> = t
+        .rows
+        .iter()
+        .map(|r| (r[tr].parse().unwrap(), r[fc].parse().unwrap()))
+        .collect();
+    let f_break = (nx * ny) as f64 * sigma * std::f64::consts::PI * R * R;
+    let elastic: Vec<(f64, f64)> = pts
+        .iter()
+        .copied()
+        .take_while(|p| p.1 < 0.9 * f_break)
+        .filter(|p| p.1 > 0.2 * f_break)
+        .collect();
+    assert!(elastic.len() >= 5, "{elastic:?}");
+    let k = slope(&elastic);
+    let rel_k = (k - k_theory) / k_theory;
+    let peak = res["peak_force_n"].as_f64().unwrap();
+    let rel_f = (peak - f_break) / f_break;
+    println!(
+        "bar in tension: stiffness {k:.3} N/m vs {k_theory:.3} ({:+.2} %), peak {peak:.5} N vs 9·σc·πR² = {f_break:.5} N ({:+.2} %)",
+        100.0 * rel_k,
+        100.0 * rel_f
+    );
+    assert!(rel_k.abs() < 0.02, "stiffness {k} vs {k_theory}");
+    assert!(rel_f.abs() < 0.02, "peak {peak} vs {f_break}");
+    // It broke, in tension, and every chain broke (at least 9 bonds).
+    let broken = res["bonds_broken"].as_u64().unwrap();
+    assert!(broken >= (nx * ny) as u64, "{broken}");
+    assert_eq!(res["bonds_broken_tensile"], broken);
+}
+
+/// A tensile test needs both ends clamped.
+#[test]
+fn a_tensile_test_without_two_clamps_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    write_lattice(d.path(), 2, 2, 8);
+    let scenario = format!(
+        "{HEAD}\n[clamps]\nlength_m = 0.8e-3\nends = \"min\"\n\n[tension]\npull_speed_m_s = 0.01\n"
+    );
+    std::fs::write(d.path().join("bar.toml"), scenario).unwrap();
+    let o = util::run_in(
+        d.path(),
+        &["simulate", "--config", "bar.toml", "--out", "out"],
+    );
+    assert!(!o.status.success(), "{}", util::text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("clamp both ends"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
