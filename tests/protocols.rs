@@ -370,3 +370,83 @@ fn a_tensile_test_without_two_clamps_is_refused() {
     assert!(err.contains("clamp both ends"), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
+
+/// A bonded block (4 spheres across the load, 3 × 6 chains) pressed between the two platens of
+/// the radial compression test: its stiffness is that of 18 chains, each 3 bonds and the two
+/// platen contacts in series, 1/(3/kn + 2/kc), within 2 %. (The lattice has no Poisson effect,
+/// so only the bonds along the load carry it; the spacing leaves bonded neighbours apart, so no
+/// contact joins them at this strain.)
+#[test]
+fn a_bonded_block_in_radial_compression_is_as_stiff_as_its_chains_and_contacts() {
+    let d = tempfile::tempdir().unwrap();
+    let (nx, ny, nz) = (4, 3, 6);
+    write_lattice(d.path(), nx, ny, nz);
+    let kn = KN_BAR * std::f64::consts::PI * R * R;
+    let kc = 2.0 * kn;
+    let scenario = format!(
+        r#"{HEAD}
+[bonds.el_el]
+normal_stiffness_n_m3 = {KN_BAR:e}
+shear_stiffness_n_m3 = {KS_BAR:e}
+normal_strength_pa = 1.0e12
+shear_strength_pa = 1.0e12
+
+[[contacts.pairs]]
+materials = ["el1", "tool"]
+params = {{ normal_stiffness_n_m = {kc:e}, shear_stiffness_n_m = {kn:e} }}
+
+[compression]
+platen_speed_m_s = 0.005
+start_gap_m = 0.002e-3
+max_travel_m = 0.012e-3
+
+[output]
+force_interval_s = 1.0e-5
+snapshots = 0
+vtp = false
+"#
+    );
+    std::fs::write(d.path().join("block.toml"), scenario).unwrap();
+    let o = util::run_in(
+        d.path(),
+        &[
+            "simulate",
+            "--config",
+            "block.toml",
+            "--out",
+            "out",
+            "--yes",
+        ],
+    );
+    assert!(o.status.success(), "{}", util::text(&o));
+    let t = Table::read_csv(&d.path().join("out/force.csv")).unwrap();
+    let (tr, fc) = (
+        t.require("travel_m").unwrap(),
+        t.require("force_n").unwrap(),
+    );
+    let pts: Vec<(f64, f64)> = t
+        .rows
+        .iter()
+        .map(|r| (r[tr].parse().unwrap(), r[fc].parse().unwrap()))
+        .collect();
+    let f_end = pts.last().unwrap().1;
+    assert!(f_end > 0.0, "{pts:?}");
+    let linear: Vec<(f64, f64)> = pts
+        .iter()
+        .copied()
+        .filter(|p| p.1 > 0.2 * f_end && p.1 < 0.95 * f_end)
+        .collect();
+    assert!(linear.len() >= 5, "{linear:?}");
+    let k = slope(&linear);
+    let chains = (ny * nz) as f64;
+    let k_theory = chains / ((nx - 1) as f64 / kn + 2.0 / kc);
+    let rel = (k - k_theory) / k_theory;
+    println!(
+        "block in compression: {k:.2} N/m vs {k_theory:.2} N/m ({:+.2} %)",
+        100.0 * rel
+    );
+    assert!(rel.abs() < 0.02, "{k} vs {k_theory}");
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.path().join("out/summary.json")).unwrap()).unwrap();
+    assert_eq!(s["result"]["particles_inside_tools_max"], 0);
+}

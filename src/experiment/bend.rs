@@ -14,7 +14,7 @@
 use serde::Serialize;
 
 use super::cut::StalkGeometry;
-use super::scenario::{tool_material, BendConfig};
+use super::scenario::{tool_material, BendConfig, CompressionConfig};
 use super::shear::ShearFixture;
 use crate::error::{Error, Result};
 use crate::sim::{BreakMode, RigidMotion, System, TriMesh, Vec3, Wall};
@@ -73,15 +73,7 @@ pub fn add_bend_fixture(
     }
     // The stalk's extent across the load (X): the blade touches its top (smallest X), the
     // supports its bottom, whatever the cross-section's shape.
-    let p = &sys.particles;
-    let (mut x_lo, mut x_hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for i in 0..p.len() {
-        x_lo = x_lo.min(p.pos[i].x - p.radius[i]);
-        x_hi = x_hi.max(p.pos[i].x + p.radius[i]);
-    }
-    if !(x_lo.is_finite() && x_hi > x_lo) {
-        return Err(Error::param("bend", "the stalk has no particles"));
-    }
+    let (x_lo, x_hi) = x_extent(sys)?;
     let cy = stalk.centre_m[1];
     let half_y = stalk.radius_m + 1.0e-3;
     let rs = cfg.support_radius_m;
@@ -124,6 +116,67 @@ pub fn add_bend_fixture(
         mid_z_m: zm,
         span_m: cfg.span_m,
         axis_x_m: stalk.centre_m[0],
+    })
+}
+
+/// The stalk's extent across the load (X) from its particles: (lowest, highest) surface, m.
+fn x_extent(sys: &System) -> Result<(f64, f64)> {
+    let p = &sys.particles;
+    let (mut x_lo, mut x_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for i in 0..p.len() {
+        x_lo = x_lo.min(p.pos[i].x - p.radius[i]);
+        x_hi = x_hi.max(p.pos[i].x + p.radius[i]);
+    }
+    if !(x_lo.is_finite() && x_hi > x_lo) {
+        return Err(Error::param("stalk", "the stalk has no particles"));
+    }
+    Ok((x_lo, x_hi))
+}
+
+/// The radial (transverse) compression test: the stalk between two flat steel platens (closed
+/// boxes) along its length; the platen at the smaller X moves along +X towards the fixed one.
+/// The protocol is the shear test's, on the moving platen's force. (The fixture's `supports`
+/// are the fixed platen twice.)
+pub fn add_compression_fixture(
+    sys: &mut System,
+    stalk: &StalkGeometry,
+    cfg: &CompressionConfig,
+) -> Result<ShearFixture> {
+    let steel = tool_material(sys)?;
+    let (x_lo, x_hi) = x_extent(sys)?;
+    let (z0, z1) = stalk.z_m;
+    let len = cfg.platen_length_m.unwrap_or(z1 - z0 + 1.0e-3);
+    let zc = 0.5 * (z0 + z1);
+    let [_, cy] = stalk.centre_m;
+    let half = Vec3::new(1.0e-3, stalk.radius_m + 1.0e-3, 0.5 * len);
+    let moving = Wall::new(
+        "platen_moving",
+        TriMesh::cuboid(half),
+        RigidMotion {
+            position_m: [x_lo - cfg.start_gap_m - half.x, cy, zc],
+            velocity_m_s: [cfg.platen_speed_m_s, 0.0, 0.0],
+            ..RigidMotion::default()
+        },
+        steel,
+    );
+    let fixed = Wall::new(
+        "platen_fixed",
+        TriMesh::cuboid(half),
+        RigidMotion::fixed_at([x_hi + half.x, cy, zc]),
+        steel,
+    );
+    let moving = sys.add_wall(moving);
+    let fixed = sys.add_wall(fixed);
+    Ok(ShearFixture {
+        blade: moving,
+        supports: [fixed, fixed],
+        direction: Vec3::new(1.0, 0.0, 0.0),
+        speed_m_s: cfg.platen_speed_m_s,
+        max_travel_m: cfg.max_travel_m.unwrap_or(0.5 * (x_hi - x_lo)),
+        stop_fraction: cfg.stop_fraction,
+        stop_after_peak_m: cfg.stop_after_peak_m,
+        start_gap_m: cfg.start_gap_m,
+        peak_window_m: cfg.peak_window_m,
     })
 }
 

@@ -36,7 +36,7 @@ pub fn measure_peak(sc: &Scenario, base: &Path, threads: usize) -> Result<Measur
     let mut opts = RunOptions::from_scenario(sc);
     opts.threads = threads;
     match prep.test {
-        Test::Shear(_) | Test::Bend(_) | Test::Tension(_) => {
+        Test::Shear(_) | Test::Bend(_) | Test::Tension(_) | Test::Compression(_) => {
             let r = run(&mut prep, opts)?;
             Ok(Measured {
                 peak_n: r.peak_force_n,
@@ -54,7 +54,7 @@ pub fn measure_peak(sc: &Scenario, base: &Path, threads: usize) -> Result<Measur
         }
         Test::Free { .. } => Err(Error::param(
             "shear",
-            "calibration needs a test with a measured force: a `[shear]`, `[bend]`, `[tension]` or `[tool]` scenario",
+            "calibration needs a test with a measured force: a `[shear]`, `[bend]`, `[tension]`, `[compression]` or `[tool]` scenario",
         )),
     }
 }
@@ -147,10 +147,15 @@ pub fn calibrate(
     o: &CalibrationOptions,
     on_run: &mut dyn FnMut(&Iteration),
 ) -> Result<Calibration> {
-    if sc.shear.is_none() && sc.bend.is_none() && sc.tension.is_none() && sc.tool.is_none() {
+    if sc.shear.is_none()
+        && sc.bend.is_none()
+        && sc.tension.is_none()
+        && sc.compression.is_none()
+        && sc.tool.is_none()
+    {
         return Err(Error::param(
             "shear",
-            "calibration needs a test with a measured force: a `[shear]`, `[bend]`, `[tension]` or `[tool]` scenario",
+            "calibration needs a test with a measured force: a `[shear]`, `[bend]`, `[tension]`, `[compression]` or `[tool]` scenario",
         ));
     }
     let threads = o.threads;

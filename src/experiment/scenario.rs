@@ -461,6 +461,41 @@ impl Default for TensionConfig {
     }
 }
 
+/// `[compression]`: the radial (transverse) compression test (see [`super::bend`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CompressionConfig {
+    /// Speed of the moving platen along +X, m/s. Default 8.333e-3 (500 mm/min).
+    pub platen_speed_m_s: f64,
+    /// Length of the platens along the stalk, m; default the stalk's length plus 1 mm.
+    pub platen_length_m: Option<f64>,
+    /// Gap between the moving platen and the stalk at t = 0, m. Default 0.02e-3.
+    pub start_gap_m: f64,
+    /// Travel after which the test ends, m; default half the stalk's depth.
+    pub max_travel_m: Option<f64>,
+    /// The test ends once the force fell below this fraction of the peak... Default 0.5.
+    pub stop_fraction: f64,
+    /// ... and the platen travelled this far past the peak, m. Default 0.3e-3.
+    pub stop_after_peak_m: f64,
+    /// The peak force is the maximum of the force averaged over this much travel, m.
+    /// Default 0.02e-3.
+    pub peak_window_m: f64,
+}
+
+impl Default for CompressionConfig {
+    fn default() -> Self {
+        CompressionConfig {
+            platen_speed_m_s: 500.0e-3 / 60.0,
+            platen_length_m: None,
+            start_gap_m: 0.02e-3,
+            max_travel_m: None,
+            stop_fraction: 0.5,
+            stop_after_peak_m: 0.3e-3,
+            peak_window_m: 0.02e-3,
+        }
+    }
+}
+
 /// `[[walls]]`: a box or a rectangle with a rigid motion.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -535,6 +570,8 @@ pub struct Scenario {
     pub bend: Option<BendConfig>,
     /// `[tension]`: the axial tensile test (pulls the clamps of `[clamps]` apart).
     pub tension: Option<TensionConfig>,
+    /// `[compression]`: the radial compression test between two platens.
+    pub compression: Option<CompressionConfig>,
     /// `[tool]`: the cutting tool; with it the scenario is the cutting test.
     pub tool: Option<super::cut::tool::ToolConfig>,
     /// `[cut]`: the cutting test's kinematics, end and face scoring (defaults when absent).
@@ -595,6 +632,7 @@ impl Scenario {
         if s.shear.is_none()
             && s.bend.is_none()
             && s.tension.is_none()
+            && s.compression.is_none()
             && s.tool.is_none()
             && s.walls.is_empty()
         {
@@ -607,7 +645,7 @@ impl Scenario {
                 return Err(Error::parse(
                     path,
                     None,
-                    "nothing to run: no test (`[shear]`, `[bend]`, `[tension]` or `[tool]`), no `[[walls]]` and no `[simulation] end_time_s` for a free run",
+                    "nothing to run: no test (`[shear]`, `[bend]`, `[tension]`, `[compression]` or `[tool]`), no `[[walls]]` and no `[simulation] end_time_s` for a free run",
                 ));
             }
         }
@@ -746,6 +784,36 @@ impl Scenario {
                 return Err(Error::param(
                     "bend",
                     "a scenario is one test: the bending test (`[bend]`), the shear test (`[shear]`) or a cut (`[tool]`)",
+                ));
+            }
+        }
+        if let Some(c) = &self.compression {
+            positive("compression.platen_speed_m_s", c.platen_speed_m_s)?;
+            if let Some(l) = c.platen_length_m {
+                positive("compression.platen_length_m", l)?;
+            }
+            non_negative("compression.start_gap_m", c.start_gap_m)?;
+            if let Some(m) = c.max_travel_m {
+                positive("compression.max_travel_m", m)?;
+            }
+            if !(c.stop_fraction >= 0.0 && c.stop_fraction < 1.0) {
+                return Err(Error::param(
+                    "compression.stop_fraction",
+                    "must be in [0, 1)",
+                ));
+            }
+            non_negative("compression.stop_after_peak_m", c.stop_after_peak_m)?;
+            non_negative("compression.peak_window_m", c.peak_window_m)?;
+            let others = [
+                self.shear.is_some(),
+                self.tool.is_some(),
+                self.bend.is_some(),
+                self.tension.is_some(),
+            ];
+            if others.iter().any(|o| *o) {
+                return Err(Error::param(
+                    "compression",
+                    "a scenario is one test: `[compression]`, `[tension]`, `[bend]`, `[shear]` or a cut (`[tool]`)",
                 ));
             }
         }

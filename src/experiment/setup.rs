@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use super::bend::{add_bend_fixture, BendFixture};
+use super::bend::{add_bend_fixture, add_compression_fixture, BendFixture};
 use super::cut::{add_cut_fixture, CutFixture, StalkGeometry};
 use super::scenario::{build_system, Scenario};
 use super::shear::{add_shear_fixture, ShearFixture};
@@ -21,6 +21,8 @@ pub enum Test {
     Bend(BendFixture),
     /// The axial tensile test (`[tension]`).
     Tension(TensionFixture),
+    /// The radial compression test between two platens (`[compression]`).
+    Compression(ShearFixture),
     /// The cutting test ([`super::cut::run_cut`]).
     Cut(CutFixture),
     /// Run for a fixed time, no measured tool.
@@ -61,6 +63,11 @@ pub fn prepare(sc: &Scenario, base: &Path) -> Result<Prepared> {
             Test::Shear(add_shear_fixture(&mut system, &stalk, cfg)?)
         }
         (None, Some(_)) => Test::Cut(add_cut_fixture(&mut system, sc, base)?),
+        (None, None) if sc.compression.is_some() => {
+            let cfg = sc.compression.as_ref().expect("checked");
+            let stalk = StalkGeometry::of(&system);
+            Test::Compression(add_compression_fixture(&mut system, &stalk, cfg)?)
+        }
         (None, None) if sc.tension.is_some() => {
             let cfg = sc.tension.as_ref().expect("checked");
             Test::Tension(add_tension_fixture(&mut system, cfg)?)
@@ -110,6 +117,7 @@ impl Estimate {
             Test::Shear(f) => f.max_travel_m / f.speed_m_s,
             Test::Bend(b) => b.press.max_travel_m / b.press.speed_m_s,
             Test::Tension(t) => t.max_travel_m / t.speed_m_s,
+            Test::Compression(f) => f.max_travel_m / f.speed_m_s,
             Test::Cut(f) => f.max_time_s.max(f.end_time_s),
             Test::Free { end_time_s } => end_time_s,
         };

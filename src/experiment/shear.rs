@@ -251,6 +251,7 @@ pub fn run(prep: &mut Prepared, opts: RunOptions<'_>) -> Result<RunResult> {
     let protocol = match prep.test {
         Test::Shear(f) => ForceTest::shear(f),
         Test::Bend(b) => ForceTest::shear(b.press),
+        Test::Compression(f) => ForceTest::shear(f),
         Test::Tension(t) => {
             return drive(&mut prep.system, super::tension::TensionTest::new(t), opts)
         }
@@ -377,12 +378,13 @@ pub fn speed_check(sc: &Scenario, base: &Path, threads: usize) -> Result<SpeedCh
     let speed = match (sc.shear, sc.bend) {
         (Some(s), _) => s.blade_speed_m_s,
         (None, Some(b)) => b.blade_speed_m_s,
-        (None, None) => match sc.tension {
-            Some(t) => t.pull_speed_m_s,
-            None => {
+        (None, None) => match (sc.tension, sc.compression) {
+            (Some(t), _) => t.pull_speed_m_s,
+            (None, Some(c)) => c.platen_speed_m_s,
+            (None, None) => {
                 return Err(Error::param(
                     "shear",
-                    "the speed check needs a `[shear]`, `[bend]` or `[tension]` scenario",
+                    "the speed check needs a `[shear]`, `[bend]`, `[tension]` or `[compression]` scenario",
                 ))
             }
         },
@@ -394,6 +396,12 @@ pub fn speed_check(sc: &Scenario, base: &Path, threads: usize) -> Result<SpeedCh
             s.shear = Some(ShearConfig {
                 blade_speed_m_s: shear.blade_speed_m_s * f,
                 ..shear
+            });
+        }
+        if let Some(c) = sc.compression {
+            s.compression = Some(super::scenario::CompressionConfig {
+                platen_speed_m_s: c.platen_speed_m_s * f,
+                ..c
             });
         }
         if let Some(t) = sc.tension {
