@@ -650,7 +650,7 @@ fn plan_run(a: &SimulateArgs, path: &Path) -> anyhow::Result<ExitCode> {
     if a.merge {
         let code = merge(path, &plan, &cases)?;
         if let Some(r) = &a.report {
-            super::report::write_report(&[plan.out.clone()], r)?;
+            super::report::write_report(std::slice::from_ref(&plan.out), r)?;
             println!("wrote {}", r.display());
         }
         return Ok(code);
@@ -690,7 +690,7 @@ fn plan_run(a: &SimulateArgs, path: &Path) -> anyhow::Result<ExitCode> {
         print_missing(&rep);
         let code = print_sweep(&rep, &plan.out);
         if let Some(r) = &a.report {
-            super::report::write_report(&[plan.out.clone()], r)?;
+            super::report::write_report(std::slice::from_ref(&plan.out), r)?;
             println!("wrote {}", r.display());
         }
         return Ok(code);
