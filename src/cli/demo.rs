@@ -135,7 +135,9 @@ pub fn run(a: DemoArgs) -> anyhow::Result<ExitCode> {
     }
 
     // 3. The DEM: simulate, render, score — the real commands, as a user runs them.
-    heading("3. cutface simulate + render: a small bonded-particle shear test, its face scored");
+    heading(
+        "3. cutface simulate + render: a small bonded-particle shear test, its face scored; the bending test",
+    );
     let sim_out = out.join("sim");
     let scenario = fixtures.join("scenarios/shear_small.toml");
     run_self(&["simulate", "--config", &s(&scenario), "--out", &s(&sim_out)])?;
@@ -172,6 +174,18 @@ pub fn run(a: DemoArgs) -> anyhow::Result<ExitCode> {
             f(c("ra_c_um"))
         );
     }
+
+    // The study's own calibration test on a small stalk: three-point bending.
+    println!(
+        "\n  the study's calibration test, three-point bending (supports 8 mm apart, ends free):"
+    );
+    run_self(&[
+        "simulate",
+        "--config",
+        &s(&fixtures.join("scenarios/bend_small.toml")),
+        "--out",
+        &s(&out.join("bend")),
+    ])?;
 
     // 4. The cutting test: a short blade-angle sweep of the small stalk, plus the tool's STL.
     heading(
