@@ -429,7 +429,7 @@ fn cut_once(
 }
 
 /// The sweep axis `--seeds` adds: the stalk's packing seed.
-const SEED_KEY: &str = "stalk.seed";
+const SEED_KEY: &str = sw::SEED_KEY;
 
 /// Checks a sweep's output folder before anything runs. A folder with `runs/` is the sweep's
 /// own when `resume`: run again, it skips the finished runs and rewrites its merged tables

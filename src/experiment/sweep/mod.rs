@@ -23,6 +23,9 @@ pub use plan::{
     expand, fingerprint, resolve_key, scenario_fingerprint, set_parameter, Case, Plan, PlannedRun,
     Selection, SweepAxis, PLAN_FORMAT,
 };
-pub use runner::{merge, run_cases, run_sweep, CaseReport, SweepOptions, SweepReport};
+pub use runner::{
+    condition_summary, merge, run_cases, run_sweep, CaseReport, SweepOptions, SweepReport,
+    SEED_KEY, SUMMARY_CSV,
+};
 pub use slurm::{job_script, SlurmOptions};
 pub use store::{find_cached, RESULT_JSON, TIMING_COLUMNS};

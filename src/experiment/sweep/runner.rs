@@ -106,6 +106,116 @@ fn case_conditions(case: &Case, axes: &[String]) -> Vec<(String, String)> {
     c
 }
 
+/// The key `--seeds` sweeps: runs that differ only in it are replicates of one condition.
+pub const SEED_KEY: &str = "stalk.seed";
+
+/// The per-condition summary of a sweep, `summary.csv`.
+pub const SUMMARY_CSV: &str = "summary.csv";
+
+/// Result columns that describe the run rather than measure the stalk.
+const BOOKKEEPING: [&str; 4] = ["steps", "dt_s", "simulated_s", "bonds_initial"];
+
+/// One row per condition (the rows of `results` sharing the values of `conditions`; seeds are
+/// replicates), in order of first appearance: the condition cells, `runs` (rows), `n` (rows
+/// with `status` ok), then for every numeric result column its `_mean` and `_sd` (sample SD,
+/// empty with one run) over the ok rows, and `fracture_modes` (each mode with its count).
+pub fn condition_summary(results: &Table, conditions: &[String]) -> Table {
+    let ok = |r: usize| results.get(r, "status") == Some("ok");
+    // The numeric result columns: not a condition, not bookkeeping, and a number in every ok
+    // row that has a value.
+    let measures: Vec<&String> = results
+        .columns
+        .iter()
+        .filter(|c| {
+            !conditions.contains(c)
+                && c.as_str() != "run"
+                && c.as_str() != SEED_KEY
+                && !BOOKKEEPING.contains(&c.as_str())
+        })
+        .filter(|c| {
+            let vals: Vec<&str> = (0..results.rows.len())
+                .filter(|&r| ok(r))
+                .filter_map(|r| results.get(r, c))
+                .filter(|v| !v.is_empty())
+                .collect();
+            !vals.is_empty()
+                && vals
+                    .iter()
+                    .all(|v| matches!(crate::table::parse_cell(v), Ok(Some(x)) if x.is_finite()))
+        })
+        .collect();
+    let mut cols: Vec<String> = conditions.to_vec();
+    cols.push("runs".into());
+    cols.push("n".into());
+    for m in &measures {
+        cols.push(format!("{m}_mean"));
+        cols.push(format!("{m}_sd"));
+    }
+    let has_modes = results.col("fracture_mode").is_some();
+    if has_modes {
+        cols.push("fracture_modes".into());
+    }
+    let mut groups: Vec<(Vec<String>, Vec<usize>)> = Vec::new();
+    for r in 0..results.rows.len() {
+        let key: Vec<String> = conditions
+            .iter()
+            .map(|c| results.get(r, c).unwrap_or("").to_string())
+            .collect();
+        match groups.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, rows)) => rows.push(r),
+            None => groups.push((key, vec![r])),
+        }
+    }
+    let mut t = Table::new(cols);
+    for (key, rows) in groups {
+        let good: Vec<usize> = rows.iter().copied().filter(|&r| ok(r)).collect();
+        let mut row = key;
+        row.push(rows.len().to_string());
+        row.push(good.len().to_string());
+        for m in &measures {
+            let v: Vec<f64> = good
+                .iter()
+                .filter_map(|&r| results.get(r, m))
+                .filter_map(|c| crate::table::parse_cell(c).ok().flatten())
+                .collect();
+            let n = v.len() as f64;
+            if v.is_empty() {
+                row.push(String::new());
+                row.push(String::new());
+                continue;
+            }
+            let mean = v.iter().sum::<f64>() / n;
+            row.push(fmt_f64(mean));
+            row.push(if v.len() > 1 {
+                let ss: f64 = v.iter().map(|x| (x - mean).powi(2)).sum();
+                fmt_f64((ss / (n - 1.0)).sqrt())
+            } else {
+                String::new()
+            });
+        }
+        if has_modes {
+            let mut modes: Vec<(String, usize)> = Vec::new();
+            for &r in &good {
+                let m = results.get(r, "fracture_mode").unwrap_or("").to_string();
+                match modes.iter_mut().find(|(k, _)| *k == m) {
+                    Some((_, n)) => *n += 1,
+                    None => modes.push((m, 1)),
+                }
+            }
+            modes.sort();
+            row.push(
+                modes
+                    .iter()
+                    .map(|(m, n)| format!("{m} {n}"))
+                    .collect::<Vec<_>>()
+                    .join("; "),
+            );
+        }
+        t.rows.push(row);
+    }
+    t
+}
+
 fn row_table(row: &[(String, String)]) -> Table {
     let mut t = Table::new(row.iter().map(|(k, _)| k.clone()));
     t.rows.push(row.iter().map(|(_, v)| v.clone()).collect());
@@ -310,6 +420,18 @@ pub fn merge(
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     results.write_csv(&out.join("results.csv"))?;
     results.write_json(&out.join("results.json"))?;
+    let axis_keys: Vec<String> = axes.iter().map(|a| a.key.clone()).collect();
+    let conditions: Vec<String> = cases
+        .first()
+        .map(|c| {
+            case_conditions(c, &axis_keys)
+                .into_iter()
+                .map(|(k, _)| k)
+                .filter(|k| k != "run" && k != SEED_KEY)
+                .collect()
+        })
+        .unwrap_or_default();
+    condition_summary(&results, &conditions).write_csv(&out.join(SUMMARY_CSV))?;
     scores.write_csv(&out.join("scores.csv"))?;
     timings.write_csv(&out.join("timings.csv"))?;
     let status = serde_json::json!({
@@ -332,4 +454,63 @@ pub fn merge(
         figures,
         wall_s: t0.elapsed().as_secs_f64(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two conditions with seeds as replicates, one failed run: the summary's n, means, sample
+    /// SDs and mode counts, by hand.
+    #[test]
+    fn the_condition_summary_averages_the_seeds_of_each_condition() {
+        let mut t = Table::new([
+            "run",
+            "tool",
+            "blade_angle_deg",
+            SEED_KEY,
+            "peak_radial_n",
+            "fracture_mode",
+            "steps",
+            "status",
+        ]);
+        for (run, angle, seed, f, mode, status) in [
+            ("a", "30", "1", "2.0", "blade_shear", "ok"),
+            ("b", "30", "2", "4.0", "mixed", "ok"),
+            ("c", "30", "3", "", "", "failed"),
+            ("d", "70", "1", "5.0", "blade_shear", "ok"),
+            ("e", "70", "2", "7.0", "blade_shear", "ok"),
+            ("f", "70", "3", "9.0", "blade_shear", "ok"),
+        ] {
+            t.rows.push(
+                [run, "modular", angle, seed, f, mode, "100", status]
+                    .map(String::from)
+                    .to_vec(),
+            );
+        }
+        let s = condition_summary(&t, &["tool".into(), "blade_angle_deg".into()]);
+        assert_eq!(
+            s.columns,
+            [
+                "tool",
+                "blade_angle_deg",
+                "runs",
+                "n",
+                "peak_radial_n_mean",
+                "peak_radial_n_sd",
+                "fracture_modes"
+            ]
+        );
+        assert_eq!(s.rows.len(), 2);
+        assert_eq!(s.get(0, "runs"), Some("3"));
+        assert_eq!(s.get(0, "n"), Some("2"));
+        assert_eq!(s.get(0, "peak_radial_n_mean"), Some("3"));
+        // Sample SD of 2 and 4: √2.
+        let sd: f64 = s.get(0, "peak_radial_n_sd").unwrap().parse().unwrap();
+        assert!((sd - 2f64.sqrt()).abs() < 1e-12);
+        assert_eq!(s.get(0, "fracture_modes"), Some("blade_shear 1; mixed 1"));
+        assert_eq!(s.get(1, "peak_radial_n_mean"), Some("7"));
+        assert_eq!(s.get(1, "peak_radial_n_sd"), Some("2"));
+        assert_eq!(s.get(1, "fracture_modes"), Some("blade_shear 3"));
+    }
 }
