@@ -247,3 +247,39 @@ impl Manifest {
             .map(str::to_string)
     }
 }
+
+/// The warnings about a manifest and the images scored, in words (without the command's
+/// `cutface: warning:` prefix): images the manifest does not list (naming the manifest
+/// `files`), and manifest rows naming files that were not scored. `score` prints them; the
+/// Python package raises them as warnings.
+pub fn scoring_warnings(
+    m: &Manifest,
+    rows: &[crate::scores::ScoreRow],
+    files: &[PathBuf],
+) -> Vec<String> {
+    let mut out = Vec::new();
+    let unmatched = rows
+        .iter()
+        .filter(|r| m.lookup(Path::new(&r.path)).is_none())
+        .count();
+    if unmatched > 0 {
+        let names: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
+        out.push(format!(
+            "{unmatched} image(s) are not listed in {}",
+            names.join(", ")
+        ));
+    }
+    let scored: std::collections::HashSet<_> =
+        rows.iter().map(|r| normalise(Path::new(&r.path))).collect();
+    let missing = m
+        .paths()
+        .iter()
+        .filter(|p| !scored.contains(&normalise(p)))
+        .count();
+    if missing > 0 {
+        out.push(format!(
+            "{missing} manifest row(s) name files that were not scored"
+        ));
+    }
+    out
+}

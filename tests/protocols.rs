@@ -107,6 +107,19 @@ fn write_lattice(dir: &Path, nx: usize, ny: usize, nz: usize) {
     std::fs::write(dir.join("beam_bonds.txt"), bonds).unwrap();
 }
 
+/// (travel, force) of every sample of a run's `force.csv`.
+fn force_curve(path: &Path) -> Vec<(f64, f64)> {
+    let t = Table::read_csv(path).unwrap();
+    let (tr, fc) = (
+        t.require("travel_m").unwrap(),
+        t.require("force_n").unwrap(),
+    );
+    t.rows
+        .iter()
+        .map(|r| (r[tr].parse().unwrap(), r[fc].parse().unwrap()))
+        .collect()
+}
+
 /// Least-squares slope of y on x.
 fn slope(pts: &[(f64, f64)]) -> f64 {
     let n = pts.len() as f64;
@@ -139,16 +152,7 @@ fn a_lattice_beam_in_three_point_bending_follows_beam_theory() {
         &["simulate", "--config", "beam.toml", "--out", "out", "--yes"],
     );
     assert!(o.status.success(), "{}", util::text(&o));
-    let t = Table::read_csv(&d.path().join("out/force.csv")).unwrap();
-    let (tr, fc) = (
-        t.require("travel_m").unwrap(),
-        t.require("force_n").unwrap(),
-    );
-    let pts: Vec<(f64, f64)> = t
-        .rows
-        .iter()
-        .map(|r| (r[tr].parse().unwrap(), r[fc].parse().unwrap()))
-        .collect();
+    let pts = force_curve(&d.path().join("out/force.csv"));
     let f_end = pts.last().unwrap().1;
     assert!(f_end > 0.0, "the blade pressed the beam: {pts:?}");
     let linear: Vec<(f64, f64)> = pts
@@ -317,16 +321,7 @@ vtp = false
     let kn = KN_BAR * std::f64::consts::PI * R * R;
     let bonds_in_series = (nz - 2 * c + 1) as f64;
     let k_theory = (nx * ny) as f64 * kn / bonds_in_series;
-    let t = Table::read_csv(&d.path().join("out/force.csv")).unwrap();
-    let (tr, fc) = (
-        t.require("travel_m").unwrap(),
-        t.require("force_n").unwrap(),
-    );
-    let pts: Vec<(f64, f64)> = t
-        .rows
-        .iter()
-        .map(|r| (r[tr].parse().unwrap(), r[fc].parse().unwrap()))
-        .collect();
+    let pts = force_curve(&d.path().join("out/force.csv"));
     let f_break = (nx * ny) as f64 * sigma * std::f64::consts::PI * R * R;
     let elastic: Vec<(f64, f64)> = pts
         .iter()
@@ -419,16 +414,7 @@ vtp = false
         ],
     );
     assert!(o.status.success(), "{}", util::text(&o));
-    let t = Table::read_csv(&d.path().join("out/force.csv")).unwrap();
-    let (tr, fc) = (
-        t.require("travel_m").unwrap(),
-        t.require("force_n").unwrap(),
-    );
-    let pts: Vec<(f64, f64)> = t
-        .rows
-        .iter()
-        .map(|r| (r[tr].parse().unwrap(), r[fc].parse().unwrap()))
-        .collect();
+    let pts = force_curve(&d.path().join("out/force.csv"));
     let f_end = pts.last().unwrap().1;
     assert!(f_end > 0.0, "{pts:?}");
     let linear: Vec<(f64, f64)> = pts

@@ -277,7 +277,7 @@ pub fn score_folder<'py>(
             pool.install(|| batch::score_batch(&found, manifest.as_ref(), &params, &opts, &|| {}));
         let warnings = manifest
             .as_ref()
-            .map(|m| manifest_warnings(m, &rows, &manifests))
+            .map(|m| cutface::manifest::scoring_warnings(m, &rows, &manifests))
             .unwrap_or_default();
         Ok((scores_table(&rows), warnings))
     })?;
@@ -291,36 +291,4 @@ pub fn score_folder<'py>(
         )?;
     }
     table_rows(py, &table)
-}
-
-/// The command's warnings about a manifest and the images scored (images it does not list,
-/// rows naming files that were not scored), in its words without the `cutface: warning:`.
-fn manifest_warnings(m: &Manifest, rows: &[ScoreRow], files: &[PathBuf]) -> Vec<String> {
-    let mut out = Vec::new();
-    let unmatched = rows
-        .iter()
-        .filter(|r| m.lookup(std::path::Path::new(&r.path)).is_none())
-        .count();
-    if unmatched > 0 {
-        let names: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
-        out.push(format!(
-            "{unmatched} image(s) are not listed in {}",
-            names.join(", ")
-        ));
-    }
-    let scored: std::collections::HashSet<_> = rows
-        .iter()
-        .map(|r| cutface::manifest::normalise(std::path::Path::new(&r.path)))
-        .collect();
-    let missing = m
-        .paths()
-        .iter()
-        .filter(|p| !scored.contains(&cutface::manifest::normalise(p)))
-        .count();
-    if missing > 0 {
-        out.push(format!(
-            "{missing} manifest row(s) name files that were not scored"
-        ));
-    }
-    out
 }

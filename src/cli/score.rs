@@ -291,30 +291,10 @@ pub fn run(a: ScoreArgs) -> anyhow::Result<ExitCode> {
     pb.finish_and_clear();
 
     if let Some(m) = &manifest {
-        let unmatched = rows
-            .iter()
-            .filter(|r| m.lookup(std::path::Path::new(&r.path)).is_none())
-            .count();
-        if unmatched > 0 && !a.quiet {
-            let names: Vec<String> = a.manifest.iter().map(|p| p.display().to_string()).collect();
-            eprintln!(
-                "cutface: warning: {unmatched} image(s) are not listed in {}",
-                names.join(", ")
-            );
-        }
-        let scored: std::collections::HashSet<_> = rows
-            .iter()
-            .map(|r| cutface::manifest::normalise(std::path::Path::new(&r.path)))
-            .collect();
-        let missing = m
-            .paths()
-            .iter()
-            .filter(|p| !scored.contains(&cutface::manifest::normalise(p)))
-            .count();
-        if missing > 0 && !a.quiet {
-            eprintln!(
-                "cutface: warning: {missing} manifest row(s) name files that were not scored"
-            );
+        if !a.quiet {
+            for w in cutface::manifest::scoring_warnings(m, &rows, &a.manifest) {
+                eprintln!("cutface: warning: {w}");
+            }
         }
     }
 

@@ -386,6 +386,19 @@ impl Default for ShearConfig {
     }
 }
 
+/// Checks a force test's stop rule and peak window (`SECTION.stop_fraction` in [0, 1), the
+/// distance past the peak and the window not negative).
+fn stop_rule(section: &str, fraction: f64, after_peak_m: f64, window_m: f64) -> Result<()> {
+    if !(0.0..1.0).contains(&fraction) {
+        return Err(Error::param(
+            format!("{section}.stop_fraction"),
+            "must be in [0, 1)",
+        ));
+    }
+    non_negative(&format!("{section}.stop_after_peak_m"), after_peak_m)?;
+    non_negative(&format!("{section}.peak_window_m"), window_m)
+}
+
 /// `[bend]`: the study's calibration test, three-point bending (see [`super::bend`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -755,11 +768,12 @@ impl Scenario {
             if let Some(t) = s.max_travel_m {
                 positive("shear.max_travel_m", t)?;
             }
-            if !(s.stop_fraction >= 0.0 && s.stop_fraction < 1.0) {
-                return Err(Error::param("shear.stop_fraction", "must be in [0, 1)"));
-            }
-            non_negative("shear.stop_after_peak_m", s.stop_after_peak_m)?;
-            non_negative("shear.peak_window_m", s.peak_window_m)?;
+            stop_rule(
+                "shear",
+                s.stop_fraction,
+                s.stop_after_peak_m,
+                s.peak_window_m,
+            )?;
         }
         if let Some(b) = &self.bend {
             positive("bend.span_m", b.span_m)?;
@@ -775,11 +789,12 @@ impl Scenario {
                     return Err(Error::param("bend.mid_z_m", "must be finite"));
                 }
             }
-            if !(b.stop_fraction >= 0.0 && b.stop_fraction < 1.0) {
-                return Err(Error::param("bend.stop_fraction", "must be in [0, 1)"));
-            }
-            non_negative("bend.stop_after_peak_m", b.stop_after_peak_m)?;
-            non_negative("bend.peak_window_m", b.peak_window_m)?;
+            stop_rule(
+                "bend",
+                b.stop_fraction,
+                b.stop_after_peak_m,
+                b.peak_window_m,
+            )?;
             if self.shear.is_some() || self.tool.is_some() {
                 return Err(Error::param(
                     "bend",
@@ -796,14 +811,12 @@ impl Scenario {
             if let Some(m) = c.max_travel_m {
                 positive("compression.max_travel_m", m)?;
             }
-            if !(c.stop_fraction >= 0.0 && c.stop_fraction < 1.0) {
-                return Err(Error::param(
-                    "compression.stop_fraction",
-                    "must be in [0, 1)",
-                ));
-            }
-            non_negative("compression.stop_after_peak_m", c.stop_after_peak_m)?;
-            non_negative("compression.peak_window_m", c.peak_window_m)?;
+            stop_rule(
+                "compression",
+                c.stop_fraction,
+                c.stop_after_peak_m,
+                c.peak_window_m,
+            )?;
             let others = [
                 self.shear.is_some(),
                 self.tool.is_some(),
@@ -822,11 +835,12 @@ impl Scenario {
             if let Some(m) = t.max_travel_m {
                 positive("tension.max_travel_m", m)?;
             }
-            if !(t.stop_fraction >= 0.0 && t.stop_fraction < 1.0) {
-                return Err(Error::param("tension.stop_fraction", "must be in [0, 1)"));
-            }
-            non_negative("tension.stop_after_peak_m", t.stop_after_peak_m)?;
-            non_negative("tension.peak_window_m", t.peak_window_m)?;
+            stop_rule(
+                "tension",
+                t.stop_fraction,
+                t.stop_after_peak_m,
+                t.peak_window_m,
+            )?;
             if self.shear.is_some() || self.tool.is_some() || self.bend.is_some() {
                 return Err(Error::param(
                     "tension",

@@ -182,26 +182,35 @@ impl Protocol for ForceTest {
     }
 
     fn finish(self, sys: &System, run: RunStats) -> Result<RunResult> {
-        let (mut peak, mut peak_travel, mut peak_time) = self.peak;
-        let samples = self.samples;
-        // The reported peak is that of the force averaged over a travel window (single bond
-        // failures make the raw force ragged; the bench's load cell averages too).
-        if let Some(f) = self.fixture {
-            if let Some((k, v)) = smoothed_peak(&samples, f.peak_window_m) {
-                peak = v;
-                peak_travel = samples[k].travel_m;
-                peak_time = samples[k].time_s;
-            }
-        }
-        Ok(RunResult {
-            samples,
-            peak_force_n: peak,
-            travel_at_peak_m: peak_travel,
-            time_at_peak_s: peak_time,
-            bonds_broken_shear: run.bonds_broken - run.bonds_broken_tensile,
-            particles_fixed: sys.particles.fixed.iter().filter(|f| **f).count() - sys.lost.len(),
-            run,
-        })
+        let window = self.fixture.map(|f| f.peak_window_m);
+        Ok(force_result(self.samples, self.peak, window, sys, run))
+    }
+}
+
+/// A force test's result from its samples: the reported peak is that of the force averaged
+/// over `window_m` of travel (single bond failures make the raw force ragged; the bench's load
+/// cell averages too), else `raw_peak` (force, travel, time); and the run's counts.
+pub(crate) fn force_result(
+    samples: Vec<ForceSample>,
+    raw_peak: (f64, f64, f64),
+    window_m: Option<f64>,
+    sys: &System,
+    run: RunStats,
+) -> RunResult {
+    let (mut peak, mut peak_travel, mut peak_time) = raw_peak;
+    if let Some((k, v)) = window_m.and_then(|w| smoothed_peak(&samples, w)) {
+        peak = v;
+        peak_travel = samples[k].travel_m;
+        peak_time = samples[k].time_s;
+    }
+    RunResult {
+        samples,
+        peak_force_n: peak,
+        travel_at_peak_m: peak_travel,
+        time_at_peak_s: peak_time,
+        bonds_broken_shear: run.bonds_broken - run.bonds_broken_tensile,
+        particles_fixed: sys.particles.fixed.iter().filter(|f| **f).count() - sys.lost.len(),
+        run,
     }
 }
 

@@ -11,7 +11,7 @@ use serde::Serialize;
 
 use super::driver::{Control, Protocol, RunStats, Schedule};
 use super::scenario::TensionConfig;
-use super::shear::{smoothed_peak, ForceSample, RunResult};
+use super::shear::{force_result, ForceSample, RunResult};
 use crate::error::{Error, Result};
 use crate::sim::{Reaction, System, Vec3};
 
@@ -172,21 +172,7 @@ impl Protocol for TensionTest {
     }
 
     fn finish(self, sys: &System, run: RunStats) -> Result<RunResult> {
-        let (mut peak, mut peak_travel, mut peak_time) = self.peak;
-        let samples = self.samples;
-        if let Some((k, v)) = smoothed_peak(&samples, self.fixture.peak_window_m) {
-            peak = v;
-            peak_travel = samples[k].travel_m;
-            peak_time = samples[k].time_s;
-        }
-        Ok(RunResult {
-            samples,
-            peak_force_n: peak,
-            travel_at_peak_m: peak_travel,
-            time_at_peak_s: peak_time,
-            bonds_broken_shear: run.bonds_broken - run.bonds_broken_tensile,
-            particles_fixed: sys.particles.fixed.iter().filter(|f| **f).count() - sys.lost.len(),
-            run,
-        })
+        let window = Some(self.fixture.peak_window_m);
+        Ok(force_result(self.samples, self.peak, window, sys, run))
     }
 }
