@@ -436,3 +436,86 @@ vtp = false
         serde_json::from_slice(&std::fs::read(d.path().join("out/summary.json")).unwrap()).unwrap();
     assert_eq!(s["result"]["particles_inside_tools_max"], 0);
 }
+
+/// `calibrate` on two tests at once: σc on the bending test and τc on the shear box, one set of
+/// strengths meeting both targets (each within the 5 % tolerance), written into each file; a
+/// target missing for a config is refused in one line.
+#[test]
+fn a_joint_calibration_on_the_bending_test_and_the_shear_box_meets_both_targets() {
+    let d = tempfile::tempdir().unwrap();
+    let bend = util::fixtures().join("scenarios/bend_small.toml");
+    let shear = util::fixtures().join("scenarios/shear_small.toml");
+    let (bend, shear) = (bend.to_str().unwrap(), shear.to_str().unwrap());
+    let o = util::run_in(
+        d.path(),
+        &[
+            "calibrate",
+            "--config",
+            bend,
+            "--target-force",
+            "3.5",
+            "--adjust",
+            "normal",
+            "--config",
+            shear,
+            "--target-force",
+            "14",
+            "--adjust",
+            "shear",
+            "--out",
+            "cal",
+        ],
+    );
+    assert!(o.status.success(), "{}", util::text(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("converged after"), "{stdout}");
+    let t = Table::read_csv(&d.path().join("cal/calibration.csv")).unwrap();
+    let last_round = t.get(t.rows.len() - 1, "round").unwrap().to_string();
+    // The last round's first run of each test is within tolerance at the final strengths.
+    for test in ["bend_small", "shear_small"] {
+        let r = (0..t.rows.len())
+            .find(|&r| {
+                t.get(r, "round") == Some(last_round.as_str())
+                    && t.get(r, "test") == Some(test)
+                    && t.get(r, "run") == Some("1")
+            })
+            .unwrap_or_else(|| panic!("{test} in round {last_round}"));
+        let e: f64 = t.get(r, "error").unwrap().parse().unwrap();
+        assert!(e.abs() <= 0.05, "{test}: {e}");
+    }
+    // Both files carry the same calibrated σc.
+    let sigma = |f: &str| {
+        let text = std::fs::read_to_string(d.path().join("cal").join(f)).unwrap();
+        let v: toml::Value = toml::from_str(&text).unwrap();
+        v["bonds"]["el_el"]["normal_strength_pa"]
+            .as_float()
+            .unwrap()
+    };
+    let (a, b) = (
+        sigma("calibrated_bend_small.toml"),
+        sigma("calibrated_shear_small.toml"),
+    );
+    assert_eq!(a, b);
+    assert!(a > 1.0e6, "σc rose to meet the bending target: {a}");
+    let o = util::run_in(
+        d.path(),
+        &[
+            "calibrate",
+            "--config",
+            bend,
+            "--target-force",
+            "3.5",
+            "--config",
+            shear,
+            "--out",
+            "cal2",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", util::text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--target-force: give one per --config"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+}

@@ -267,6 +267,133 @@ pub fn calibrate_by(
     })
 }
 
+/// One test of a joint calibration: its scenario (its own fixture; the strengths are the
+/// calibration's), the target peak force and which strengths it sets.
+#[derive(Debug, Clone)]
+pub struct JointTarget {
+    /// A name for reports (the scenario file's).
+    pub name: String,
+    /// The test's scenario.
+    pub scenario: Scenario,
+    /// Target peak force, N.
+    pub target_n: f64,
+    /// The strengths this test calibrates (e.g. σc on the bending or tensile test, τc on the
+    /// shear box).
+    pub adjust: Adjust,
+}
+
+/// One round's calibration of one test.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JointStep {
+    /// Round (1-based).
+    pub round: usize,
+    /// The test's name.
+    pub test: String,
+    /// The test's runs in this round (the first is at the strengths the round started with).
+    pub iterations: Vec<Iteration>,
+}
+
+/// The outcome of a joint calibration.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JointCalibration {
+    /// Every test's calibration, round by round.
+    pub steps: Vec<JointStep>,
+    /// Per test (in order): (name, peak at the final strengths, its relative error). When
+    /// converged these are the last round's first runs, all at the final strengths.
+    pub errors: Vec<(String, f64, f64)>,
+    /// The strengths every test agrees with: the first test's scenario with them.
+    #[serde(skip)]
+    pub scenario: Scenario,
+    /// Whether every test is within tolerance at the same strengths.
+    pub converged: bool,
+}
+
+/// `dst` with the bond strengths of `src` (class by class).
+fn with_strengths(dst: &Scenario, src: &Scenario) -> Scenario {
+    let mut out = dst.clone();
+    for (d, s) in out.bonds.params_mut().into_iter().zip(src.bonds.params()) {
+        d.normal_strength_pa = s.normal_strength_pa;
+        d.shear_strength_pa = s.shear_strength_pa;
+    }
+    out
+}
+
+/// Calibrates one set of bond strengths on several tests at once: round by round, each test in
+/// turn tunes the strengths it names (its [`Adjust`]) to its target with the others held
+/// ([`calibrate_by`]); the calibration has converged when, in a whole round, every test's first
+/// run — at the strengths the previous tests left — is already within `tolerance`: then one
+/// set of strengths meets every target. `measure(k, scenario)` runs test `k`.
+pub fn calibrate_joint(
+    targets: &[JointTarget],
+    tolerance: f64,
+    max_rounds: usize,
+    max_runs_per_test: usize,
+    on_run: &mut dyn FnMut(&str, usize, &Iteration),
+    measure: &mut dyn FnMut(usize, &Scenario) -> Result<Measured>,
+) -> Result<JointCalibration> {
+    let first = targets
+        .first()
+        .ok_or_else(|| Error::param("config", "a joint calibration needs at least one test"))?;
+    let classes = first.scenario.bonds.params().len();
+    for t in targets {
+        if t.scenario.bonds.params().len() != classes {
+            return Err(Error::param(
+                "config",
+                format!(
+                    "{}: its bond classes differ from {}'s ({} against {}); the tests of a joint calibration share one set of strengths",
+                    t.name,
+                    first.name,
+                    t.scenario.bonds.params().len(),
+                    classes
+                ),
+            ));
+        }
+    }
+    let mut strengths = first.scenario.clone();
+    let mut steps = Vec::new();
+    let mut errors = Vec::new();
+    let mut converged = false;
+    for round in 1..=max_rounds.max(1) {
+        errors.clear();
+        let mut all_first_within = true;
+        for (k, t) in targets.iter().enumerate() {
+            let sc = with_strengths(&t.scenario, &strengths);
+            let o = CalibrationOptions {
+                target_n: t.target_n,
+                tolerance,
+                adjust: t.adjust,
+                max_runs: max_runs_per_test,
+                threads: 1,
+            };
+            let c = calibrate_by(
+                &sc,
+                &o,
+                &mut |it| on_run(&t.name, round, it),
+                &mut |trial| measure(k, trial),
+            )?;
+            let first_run = &c.iterations[0];
+            all_first_within &= first_run.error.abs() <= tolerance;
+            errors.push((t.name.clone(), first_run.peak_n, first_run.error));
+            strengths = with_strengths(&strengths, &c.scenario);
+            steps.push(JointStep {
+                round,
+                test: t.name.clone(),
+                iterations: c.iterations,
+            });
+        }
+        if all_first_within {
+            converged = true;
+            break;
+        }
+    }
+    Ok(JointCalibration {
+        steps,
+        errors,
+        scenario: strengths,
+        converged,
+    })
+}
+
 /// The scenario file's text with the bond strengths replaced by `sc`'s (comments and layout
 /// kept; missing keys added).
 pub fn rewrite_strengths(text: &str, sc: &Scenario, path: &Path) -> Result<String> {
@@ -336,6 +463,71 @@ fn round_sig(v: f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
+
+    /// Two tests sharing σc and τc, each peak a mix of both (a bending-like test mostly σc, a
+    /// shear-like one mostly τc): the joint calibration finds the one pair that meets both
+    /// targets, by hand 10σ + 2τ = 30 and σ + 8τ = 20 (σ, τ the strengths in MPa): σ = 200/78,
+    /// τ = 170/78.
+    #[test]
+    fn a_joint_calibration_meets_two_targets_with_one_set_of_strengths() {
+        let mut sc = Scenario::default();
+        for p in sc.bonds.params_mut() {
+            p.normal_strength_pa = 1.0e6;
+            p.shear_strength_pa = 1.0e6;
+        }
+        let targets = [
+            JointTarget {
+                name: "bend".into(),
+                scenario: sc.clone(),
+                target_n: 30.0,
+                adjust: Adjust::Normal,
+            },
+            JointTarget {
+                name: "shear".into(),
+                scenario: sc.clone(),
+                target_n: 20.0,
+                adjust: Adjust::Shear,
+            },
+        ];
+        let mut runs = 0;
+        let c = calibrate_joint(
+            &targets,
+            0.01,
+            20,
+            10,
+            &mut |_, _, _| {},
+            &mut |k, trial| {
+                runs += 1;
+                let p = trial.bonds.params()[0];
+                let (s, t) = (p.normal_strength_pa / 1e6, p.shear_strength_pa / 1e6);
+                let peak = if k == 0 {
+                    10.0 * s + 2.0 * t
+                } else {
+                    s + 8.0 * t
+                };
+                Ok(Measured {
+                    peak_n: peak,
+                    wall_s: 0.0,
+                    status: RunStatus::Completed,
+                })
+            },
+        )
+        .unwrap();
+        assert!(c.converged, "{:?}", c.errors);
+        for (_, _, e) in &c.errors {
+            assert!(e.abs() <= 0.01, "{:?}", c.errors);
+        }
+        let p = c.scenario.bonds.params()[0];
+        let (s, t) = (p.normal_strength_pa / 1e6, p.shear_strength_pa / 1e6);
+        assert!((s - 200.0 / 78.0).abs() < 0.03 * 200.0 / 78.0, "σ {s}");
+        assert!((t - 170.0 / 78.0).abs() < 0.03 * 170.0 / 78.0, "τ {t}");
+        // Every class carries the same strengths (the scale applies to all).
+        for q in c.scenario.bonds.params() {
+            assert_eq!(q.normal_strength_pa, p.normal_strength_pa);
+        }
+        assert!(runs < 40, "{runs} runs");
+    }
+
     use super::*;
 
     #[test]

@@ -19,7 +19,8 @@ pub mod sweep;
 pub mod tension;
 
 pub use calibrate::{
-    calibrate, rewrite_strengths, scaled, Adjust, Calibration, CalibrationOptions, Iteration,
+    calibrate, calibrate_joint, rewrite_strengths, scaled, Adjust, Calibration, CalibrationOptions,
+    Iteration, JointCalibration, JointStep, JointTarget,
 };
 pub use cut::{run_cut, CutConfig, CutFixture, CutResult, FaceConfig};
 pub use driver::{
