@@ -350,6 +350,21 @@ pub fn calibrate_joint(
         }
     }
     let mut strengths = first.scenario.clone();
+    // A test at strengths it already ran gives the same peak (runs are deterministic): the
+    // confirming round reuses them instead of running them again.
+    let mut seen: Vec<(usize, Vec<u64>, Measured)> = Vec::new();
+    let key = |sc: &Scenario| -> Vec<u64> {
+        sc.bonds
+            .params()
+            .iter()
+            .flat_map(|p| {
+                [
+                    p.normal_strength_pa.to_bits(),
+                    p.shear_strength_pa.to_bits(),
+                ]
+            })
+            .collect()
+    };
     let mut steps = Vec::new();
     let mut errors = Vec::new();
     let mut converged = false;
@@ -369,7 +384,19 @@ pub fn calibrate_joint(
                 &sc,
                 &o,
                 &mut |it| on_run(&t.name, round, it),
-                &mut |trial| measure(k, trial),
+                &mut |trial| {
+                    let kb = key(trial);
+                    if let Some((_, _, m)) = seen.iter().find(|(j, b, _)| *j == k && *b == kb) {
+                        // Reused: it took no time now.
+                        return Ok(Measured {
+                            wall_s: 0.0,
+                            ..m.clone()
+                        });
+                    }
+                    let m = measure(k, trial)?;
+                    seen.push((k, kb, m.clone()));
+                    Ok(m)
+                },
             )?;
             let first_run = &c.iterations[0];
             all_first_within &= first_run.error.abs() <= tolerance;
@@ -526,6 +553,9 @@ mod tests {
             assert_eq!(q.normal_strength_pa, p.normal_strength_pa);
         }
         assert!(runs < 40, "{runs} runs");
+        // No test ran twice at the same strengths (the confirming round reuses its runs).
+        let distinct: usize = c.steps.iter().map(|st| st.iterations.len()).sum();
+        assert!(runs < distinct, "{runs} runs for {distinct} iterations");
     }
 
     use super::*;
