@@ -22,16 +22,11 @@ const KS_BAR: f64 = 1.0e10;
 /// `span_cells` spacings apart.
 fn write_beam(dir: &Path, nx: usize, ny: usize, nz: usize, span_cells: usize) {
     write_lattice(dir, nx, ny, nz);
-    let kn = KN_BAR * std::f64::consts::PI * R * R;
-    let ks = KS_BAR * std::f64::consts::PI * R * R;
+    let kn = bond_kn();
+    let ks = bond_ks();
     let scenario = format!(
         r#"{head}
-[bonds.el_el]
-normal_stiffness_n_m3 = {KN_BAR:e}
-shear_stiffness_n_m3 = {KS_BAR:e}
-normal_strength_pa = 1.0e12
-shear_strength_pa = 1.0e12
-
+{bonds}
 [[contacts.pairs]]
 materials = ["el1", "tool"]
 params = {{ normal_stiffness_n_m = {kn:e}, shear_stiffness_n_m = {ks:e} }}
@@ -50,6 +45,7 @@ snapshots = 0
 vtp = false
 "#,
         head = HEAD,
+        bonds = bond_class(1.0e12),
         span = span_cells as f64 * D
     );
     std::fs::write(dir.join("beam.toml"), scenario).unwrap();
@@ -107,6 +103,39 @@ fn write_lattice(dir: &Path, nx: usize, ny: usize, nz: usize) {
     std::fs::write(dir.join("beam_bonds.txt"), bonds).unwrap();
 }
 
+/// Bond normal and shear stiffness of the lattice's bonds, N/m (k̄·π·R², R_B = R).
+fn bond_kn() -> f64 {
+    KN_BAR * std::f64::consts::PI * R * R
+}
+
+fn bond_ks() -> f64 {
+    KS_BAR * std::f64::consts::PI * R * R
+}
+
+/// The lattice's bond class: its stiffnesses, the normal strength given, an unbreakable shear
+/// strength.
+fn bond_class(normal_strength_pa: f64) -> String {
+    format!(
+        "[bonds.el_el]\nnormal_stiffness_n_m3 = {KN_BAR:e}\nshear_stiffness_n_m3 = {KS_BAR:e}\n\
+         normal_strength_pa = {normal_strength_pa:e}\nshear_strength_pa = 1.0e12\n"
+    )
+}
+
+/// Runs `cutface simulate --config CONFIG --out out --yes` in `dir`, which must succeed; its
+/// stdout and `out/summary.json`.
+fn simulate(dir: &Path, config: &str) -> (String, serde_json::Value) {
+    let o = util::run_in(
+        dir,
+        &["simulate", "--config", config, "--out", "out", "--yes"],
+    );
+    assert!(o.status.success(), "{}", util::text(&o));
+    let summary = std::fs::read(dir.join("out/summary.json")).unwrap();
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        serde_json::from_slice(&summary).unwrap(),
+    )
+}
+
 /// (travel, force) of every sample of a run's `force.csv`.
 fn force_curve(path: &Path) -> Vec<(f64, f64)> {
     let t = Table::read_csv(path).unwrap();
@@ -147,11 +176,7 @@ fn a_lattice_beam_in_three_point_bending_follows_beam_theory() {
     let d = tempfile::tempdir().unwrap();
     let (nx, ny, nz, span) = (4, 4, 48, 40);
     write_beam(d.path(), nx, ny, nz, span);
-    let o = util::run_in(
-        d.path(),
-        &["simulate", "--config", "beam.toml", "--out", "out", "--yes"],
-    );
-    assert!(o.status.success(), "{}", util::text(&o));
+    let (_, s) = simulate(d.path(), "beam.toml");
     let pts = force_curve(&d.path().join("out/force.csv"));
     let f_end = pts.last().unwrap().1;
     assert!(f_end > 0.0, "the blade pressed the beam: {pts:?}");
@@ -162,8 +187,8 @@ fn a_lattice_beam_in_three_point_bending_follows_beam_theory() {
         .collect();
     assert!(linear.len() >= 8, "{linear:?}");
     let measured = slope(&linear);
-    let kn = KN_BAR * std::f64::consts::PI * R * R;
-    let ks = KS_BAR * std::f64::consts::PI * R * R;
+    let kn = bond_kn();
+    let ks = bond_ks();
     let e = kn / D;
     let g = ks / (2.0 * D);
     let i_moment = 20.0 * D.powi(4);
@@ -182,8 +207,6 @@ fn a_lattice_beam_in_three_point_bending_follows_beam_theory() {
         "F/δ {measured} N/m vs theory {theory} N/m ({rel:+.3})"
     );
     // Nothing broke, no sphere entered a tool, and the summary says where bonds broke (none).
-    let s: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(d.path().join("out/summary.json")).unwrap()).unwrap();
     assert_eq!(s["result"]["bonds_broken"], 0);
     assert_eq!(s["result"]["particles_inside_tools_max"], 0);
     assert_eq!(s["result"]["bend_failure"]["location"], "none");
@@ -278,12 +301,7 @@ fn a_bonded_bar_in_tension_is_as_stiff_as_its_chains_and_breaks_at_sigma_times_a
     let sigma = 1.0e5;
     let scenario = format!(
         r#"{HEAD}
-[bonds.el_el]
-normal_stiffness_n_m3 = {KN_BAR:e}
-shear_stiffness_n_m3 = {KS_BAR:e}
-normal_strength_pa = {sigma:e}
-shear_strength_pa = 1.0e12
-
+{bonds}
 [clamps]
 length_m = 0.8e-3
 ends = "both"
@@ -298,18 +316,12 @@ peak_window_m = 0.0
 force_interval_s = 2.0e-5
 snapshots = 0
 vtp = false
-"#
+"#,
+        bonds = bond_class(sigma)
     );
     std::fs::write(d.path().join("bar.toml"), scenario).unwrap();
-    let o = util::run_in(
-        d.path(),
-        &["simulate", "--config", "bar.toml", "--out", "out", "--yes"],
-    );
-    assert!(o.status.success(), "{}", util::text(&o));
-    let stdout = String::from_utf8_lossy(&o.stdout);
+    let (stdout, s) = simulate(d.path(), "bar.toml");
     assert!(stdout.contains("tension: gauge length"), "{stdout}");
-    let s: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(d.path().join("out/summary.json")).unwrap()).unwrap();
     let res = &s["result"];
     // The clamps: whole layers at each end.
     let fixed = res["particles_fixed"].as_u64().unwrap() as usize;
@@ -318,7 +330,7 @@ vtp = false
     assert!(c >= 1 && 2 * c < nz, "{c}");
     assert_eq!(res["tension"]["moving_particles"], (c * nx * ny) as u64);
     // Stiffness: each chain has nz − 2c + 1 bonds in series between the clamps.
-    let kn = KN_BAR * std::f64::consts::PI * R * R;
+    let kn = bond_kn();
     let bonds_in_series = (nz - 2 * c + 1) as f64;
     let k_theory = (nx * ny) as f64 * kn / bonds_in_series;
     let pts = force_curve(&d.path().join("out/force.csv"));
@@ -376,16 +388,11 @@ fn a_bonded_block_in_radial_compression_is_as_stiff_as_its_chains_and_contacts()
     let d = tempfile::tempdir().unwrap();
     let (nx, ny, nz) = (4, 3, 6);
     write_lattice(d.path(), nx, ny, nz);
-    let kn = KN_BAR * std::f64::consts::PI * R * R;
+    let kn = bond_kn();
     let kc = 2.0 * kn;
     let scenario = format!(
         r#"{HEAD}
-[bonds.el_el]
-normal_stiffness_n_m3 = {KN_BAR:e}
-shear_stiffness_n_m3 = {KS_BAR:e}
-normal_strength_pa = 1.0e12
-shear_strength_pa = 1.0e12
-
+{bonds}
 [[contacts.pairs]]
 materials = ["el1", "tool"]
 params = {{ normal_stiffness_n_m = {kc:e}, shear_stiffness_n_m = {kn:e} }}
@@ -399,21 +406,11 @@ max_travel_m = 0.012e-3
 force_interval_s = 1.0e-5
 snapshots = 0
 vtp = false
-"#
+"#,
+        bonds = bond_class(1.0e12)
     );
     std::fs::write(d.path().join("block.toml"), scenario).unwrap();
-    let o = util::run_in(
-        d.path(),
-        &[
-            "simulate",
-            "--config",
-            "block.toml",
-            "--out",
-            "out",
-            "--yes",
-        ],
-    );
-    assert!(o.status.success(), "{}", util::text(&o));
+    let (_, s) = simulate(d.path(), "block.toml");
     let pts = force_curve(&d.path().join("out/force.csv"));
     let f_end = pts.last().unwrap().1;
     assert!(f_end > 0.0, "{pts:?}");
@@ -432,8 +429,6 @@ vtp = false
         100.0 * rel
     );
     assert!(rel.abs() < 0.02, "{k} vs {k_theory}");
-    let s: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(d.path().join("out/summary.json")).unwrap()).unwrap();
     assert_eq!(s["result"]["particles_inside_tools_max"], 0);
 }
 
