@@ -85,23 +85,8 @@ pub fn label(key: &str) -> String {
     if let Some((_, l)) = known.iter().find(|(k, _)| *k == key || *k == last) {
         return (*l).to_string();
     }
-    let units: &[(&str, &str)] = &[
-        ("_m_s", "m/s"),
-        ("_um", "µm"),
-        ("_px", "px"),
-        ("_mm", "mm"),
-        ("_deg", "°"),
-        ("_pct", "%"),
-        ("_n", "N"),
-        ("_s", "s"),
-        ("_j", "J"),
-        ("_pa", "Pa"),
-        ("_rpm", "rpm"),
-    ];
-    for (suffix, unit) in units {
-        if let Some(stem) = last.strip_suffix(suffix) {
-            return format!("{} ({unit})", crate::stats::metric_label(stem));
-        }
+    if let Some((stem, unit)) = crate::stats::split_unit(last) {
+        return format!("{} ({unit})", crate::stats::metric_label(stem));
     }
     crate::stats::metric_label(last)
 }

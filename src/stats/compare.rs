@@ -176,6 +176,12 @@ fn default_metric(table: &Table) -> Result<String> {
 
 /// The unit of a column from its name's suffix, e.g. `ra_c_um` → `µm`.
 pub fn unit_of(column: &str) -> Option<&'static str> {
+    split_unit(column).map(|(_, u)| u)
+}
+
+/// A column's name without its unit suffix, and the unit: `peak_radial_n` → (`peak_radial`,
+/// `N`).
+pub fn split_unit(column: &str) -> Option<(&str, &'static str)> {
     const UNITS: &[(&str, &str)] = &[
         ("_m_s", "m/s"),
         ("_um", "µm"),
@@ -192,8 +198,7 @@ pub fn unit_of(column: &str) -> Option<&'static str> {
     ];
     UNITS
         .iter()
-        .find(|(suffix, _)| column.ends_with(suffix))
-        .map(|(_, u)| *u)
+        .find_map(|(suffix, u)| column.strip_suffix(suffix).map(|stem| (stem, *u)))
 }
 
 /// Compares the groups of `table` as `cfg` says.

@@ -38,7 +38,8 @@ mod welch;
 pub use bootstrap::{bca, bootstrap_means, BootstrapCi, MeanBootstrap};
 pub use brown_forsythe::{brown_forsythe, FTest};
 pub use compare::{
-    compare, unit_of, CompareReport, Comparison, GroupInfo, GroupSummary, MetricReport, Outcome,
+    compare, split_unit, unit_of, CompareReport, Comparison, GroupInfo, GroupSummary, MetricReport,
+    Outcome,
 };
 pub use describe::{mean, quantile_sorted, sorted, summarize, variance, Descriptives};
 pub use failure::{
