@@ -183,31 +183,20 @@ fn mode_of(modes: &[(f64, String)], x: f64) -> Option<&str> {
         .map(|(_, m)| m.as_str())
 }
 
-/// A marker at data point `p` in the shape of `mode` (circle when none).
-fn marker<DB: DrawingBackend, CT: plotters::coord::CoordTranslate<From = (f64, f64)>>(
-    ch: &mut ChartContext<DB, CT>,
-    p: (f64, f64),
+/// The marker of fracture mode `mode` (a circle when none) centred at pixel (`x`, `y`): one
+/// shape per mode on the plot and in the legend.
+fn mode_glyph<DB: DrawingBackend>(
+    (x, y): (i32, i32),
     mode: Option<&str>,
     col: RGBColor,
-) -> Result<()> {
+) -> DynElement<'static, DB, (i32, i32)> {
     let st = col.filled();
     match mode {
-        Some("clamp_tensile") => ch
-            .draw_series(std::iter::once(TriangleMarker::new(p, 8, st)))
-            .map(|_| ()),
-        Some("mixed") => ch
-            .draw_series(std::iter::once(
-                EmptyElement::at(p) + Rectangle::new([(-6, -6), (6, 6)], st),
-            ))
-            .map(|_| ()),
-        Some("incomplete") => ch
-            .draw_series(std::iter::once(Cross::new(p, 7, col.stroke_width(3))))
-            .map(|_| ()),
-        _ => ch
-            .draw_series(std::iter::once(Circle::new(p, 6, st)))
-            .map(|_| ()),
+        Some("clamp_tensile") => TriangleMarker::new((x, y), 8, st).into_dyn(),
+        Some("mixed") => Rectangle::new([(x - 6, y - 6), (x + 6, y + 6)], st).into_dyn(),
+        Some("incomplete") => Cross::new((x, y), 7, col.stroke_width(3)).into_dyn(),
+        _ => Circle::new((x, y), 6, st).into_dyn(),
     }
-    .map_err(chart_err)
 }
 
 impl Chart for Trend {
@@ -313,7 +302,11 @@ impl Chart for Trend {
                 } else {
                     None
                 };
-                marker(&mut ch, (q.0, q.1), mode, col)?;
+                // In pixels of `body` (the legend draws the same glyph in pixels).
+                let (px, py) = ch.backend_coord(&(q.0, q.1));
+                let base = body.get_base_pixel();
+                body.draw(&mode_glyph((px - base.0, py - base.1), mode, col))
+                    .map_err(chart_err)?;
             }
             ch.draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
                 .map_err(chart_err)?
@@ -337,20 +330,7 @@ impl Chart for Trend {
                 ch.draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
                     .map_err(chart_err)?
                     .label(mode_words(m))
-                    .legend(move |(x, y)| {
-                        let st = col.filled();
-                        let e: DynElement<'static, _, (i32, i32)> = match m2.as_str() {
-                            "clamp_tensile" => TriangleMarker::new((x + 9, y), 8, st).into_dyn(),
-                            "mixed" => {
-                                Rectangle::new([(x + 3, y - 6), (x + 15, y + 6)], st).into_dyn()
-                            }
-                            "incomplete" => {
-                                Cross::new((x + 9, y), 7, col.stroke_width(3)).into_dyn()
-                            }
-                            _ => Circle::new((x + 9, y), 6, st).into_dyn(),
-                        };
-                        e
-                    });
+                    .legend(move |(x, y)| mode_glyph((x + 9, y), Some(m2.as_str()), col));
             }
         }
         for (name, col, y) in &self.refs {
