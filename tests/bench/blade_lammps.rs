@@ -11,35 +11,18 @@
 //! PATH; LAMMPS_MPIRUN, its `mpirun`, default the one beside it). docs/performance.md says how
 //! to install a LAMMPS with BPM (the Debian package has none).
 
-use std::path::PathBuf;
-use std::process::Command;
+#[path = "common.rs"]
+mod common;
 
 fn main() {
     if std::env::args().any(|a| a == "--list") {
         return;
     }
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let exe = root.join("target/release/cutface");
-    if !exe.is_file() {
-        eprintln!("build the binary first: cargo build --release");
-        std::process::exit(1);
+    let mut extra = Vec::new();
+    for (var, flag) in [("LAMMPS_LMP", "--lmp"), ("LAMMPS_MPIRUN", "--mpirun")] {
+        if let Ok(v) = std::env::var(var) {
+            extra.extend([flag.to_string(), v]);
+        }
     }
-    let out = std::env::var("BENCH_OUT")
-        .map(PathBuf::from)
-        .unwrap_or_else(|_| root.join("target/blade-lammps-out"));
-    let mut cmd = Command::new("python3");
-    cmd.current_dir(&root)
-        .arg(root.join("tests/bench/blade_lammps.py"))
-        .arg("--out")
-        .arg(&out)
-        .arg("--cutface")
-        .arg(&exe);
-    if let Ok(l) = std::env::var("LAMMPS_LMP") {
-        cmd.arg("--lmp").arg(l);
-    }
-    if let Ok(m) = std::env::var("LAMMPS_MPIRUN") {
-        cmd.arg("--mpirun").arg(m);
-    }
-    let status = cmd.status().expect("python3 runs");
-    std::process::exit(status.code().unwrap_or(1));
+    common::run_peer_script("blade_lammps.py", "blade-lammps-out", &extra);
 }

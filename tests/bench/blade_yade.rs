@@ -9,30 +9,12 @@
 //! `cargo build --release && cargo bench --bench blade_yade` (env: BENCH_OUT, the output folder,
 //! default blade-yade-out/ in the target folder; the plot is BENCH_OUT/blade_yade.png).
 
-use std::path::PathBuf;
-use std::process::Command;
+#[path = "common.rs"]
+mod common;
 
 fn main() {
     if std::env::args().any(|a| a == "--list") {
         return;
     }
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let exe = root.join("target/release/cutface");
-    if !exe.is_file() {
-        eprintln!("build the binary first: cargo build --release");
-        std::process::exit(1);
-    }
-    let out = std::env::var("BENCH_OUT")
-        .map(PathBuf::from)
-        .unwrap_or_else(|_| root.join("target/blade-yade-out"));
-    let status = Command::new("python3")
-        .current_dir(&root)
-        .arg(root.join("tests/bench/blade_yade.py"))
-        .arg("--out")
-        .arg(&out)
-        .arg("--cutface")
-        .arg(&exe)
-        .status()
-        .expect("python3 runs");
-    std::process::exit(status.code().unwrap_or(1));
+    common::run_peer_script("blade_yade.py", "blade-yade-out", &[]);
 }

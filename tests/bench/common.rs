@@ -57,3 +57,30 @@ pub fn cutface_peak_mb(
         .expect("a peak in KB on the time file's last line");
     (o, kb / 1024.0)
 }
+
+/// Runs a peer-comparison script, `python3 tests/bench/SCRIPT --out OUT --cutface EXE` plus
+/// `extra` arguments, from the source tree with the release binary (which must be built:
+/// `cargo build --release`), and exits with its status. OUT is `$BENCH_OUT`, else
+/// `target/DEFAULT_OUT`. The benches that compare cutface with Yade and LAMMPS are these scripts.
+pub fn run_peer_script(script: &str, default_out: &str, extra: &[String]) -> ! {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let exe = root.join("target/release/cutface");
+    if !exe.is_file() {
+        eprintln!("build the binary first: cargo build --release");
+        std::process::exit(1);
+    }
+    let out = std::env::var("BENCH_OUT")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|_| root.join("target").join(default_out));
+    let status = std::process::Command::new("python3")
+        .current_dir(&root)
+        .arg(root.join("tests/bench").join(script))
+        .arg("--out")
+        .arg(&out)
+        .arg("--cutface")
+        .arg(&exe)
+        .args(extra)
+        .status()
+        .expect("python3 runs");
+    std::process::exit(status.code().unwrap_or(1));
+}
