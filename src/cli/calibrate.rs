@@ -229,19 +229,7 @@ fn joint(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
     )?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     for (k, f) in files.iter().enumerate() {
-        let sc = {
-            let mut s = f.scenario.clone();
-            for (d, src) in s
-                .bonds
-                .params_mut()
-                .into_iter()
-                .zip(c.scenario.bonds.params())
-            {
-                d.normal_strength_pa = src.normal_strength_pa;
-                d.shear_strength_pa = src.shear_strength_pa;
-            }
-            s
-        };
+        let sc = experiment::calibrate::with_strengths(&f.scenario, &c.scenario);
         let text = experiment::rewrite_strengths(&f.text, &sc, &f.path)?;
         cutface::table::write_atomic(&outputs[k], text.as_bytes())?;
     }

@@ -309,7 +309,7 @@ pub struct JointCalibration {
 }
 
 /// `dst` with the bond strengths of `src` (class by class).
-fn with_strengths(dst: &Scenario, src: &Scenario) -> Scenario {
+pub fn with_strengths(dst: &Scenario, src: &Scenario) -> Scenario {
     let mut out = dst.clone();
     for (d, s) in out.bonds.params_mut().into_iter().zip(src.bonds.params()) {
         d.normal_strength_pa = s.normal_strength_pa;
