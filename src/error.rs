@@ -75,6 +75,10 @@ pub enum Error {
     /// A model fit or evaluation that failed.
     #[error("model: {0}")]
     Model(String),
+    /// A computation that needs runs not made yet: they were written down (as a plan) for
+    /// another process or machine to make, after which the same command continues.
+    #[error("{0}")]
+    Pending(String),
     /// An output that would destroy data (an input, an existing file, a link or device node)
     /// or exceed a limit, refused before anything was written.
     #[error("{}: {msg}", path.display())]

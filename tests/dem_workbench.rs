@@ -225,3 +225,111 @@ fn a_dem_model_file_refuses_what_it_cannot_run() {
     let e = refused(d, &["validate", "--measured", "t.csv", "--cache", "c"]);
     assert!(e.contains("--cache"), "{e}");
 }
+
+/// `validate --plan`: no run is made; each round writes the runs the cache lacks as a sweep
+/// plan (exit 3), two shards of `simulate --plan` make them, and the rounds end (exit 0) with
+/// the report of a validation that made its runs itself; the same rounds again plan nothing.
+#[test]
+fn validate_plan_fans_its_runs_out_and_ends_with_the_direct_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(
+        d.join("t.csv"),
+        "test,sample,peak_force_n\ntension,a,12\ntension,b,13\n",
+    )
+    .unwrap();
+    let model = model_file(d, 2, "");
+    let m = model.to_str().unwrap();
+    let planned = [
+        "validate",
+        "--model",
+        m,
+        "--measured",
+        "t.csv",
+        "--cache",
+        "planned",
+        "--plan",
+        "p.json",
+        "--out",
+        "vp",
+        "--no-search",
+        "--no-plots",
+    ];
+    let mut rounds = 0;
+    let mut runs_planned = 0;
+    loop {
+        let o = run_in(d, &planned);
+        if o.status.code() == Some(0) {
+            break;
+        }
+        assert_eq!(o.status.code(), Some(3), "{}", text(&o));
+        assert!(
+            !d.join("vp/report.json").exists(),
+            "no report while runs are pending"
+        );
+        let plan: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("p.json")).unwrap()).unwrap();
+        assert_eq!(plan["made_by"], "validate");
+        assert!(plan["out"].as_str().unwrap().ends_with("planned"));
+        let n = plan["runs"].as_array().unwrap().len();
+        // One condition × 2 seeds: the base point, then the Jacobian column, then steps.
+        assert_eq!(n, 2, "{plan}");
+        runs_planned += n;
+        for shard in ["0/2", "1/2"] {
+            let o = run_in(d, &["simulate", "--plan", "p.json", "--shard", shard]);
+            assert!(o.status.success(), "{}", text(&o));
+        }
+        rounds += 1;
+        assert!(rounds < 12, "the rounds do not end");
+    }
+    assert!(rounds >= 2, "{rounds} rounds");
+    let rp = report(&d.join("vp"));
+    assert_eq!(runs(&rp).0, 0, "a planned validation makes no run");
+
+    let direct = [
+        "validate",
+        "--model",
+        m,
+        "--measured",
+        "t.csv",
+        "--cache",
+        "direct",
+        "--out",
+        "vd",
+        "--no-search",
+        "--no-plots",
+    ];
+    let o = run_in(d, &direct);
+    assert!(o.status.success(), "{}", text(&o));
+    let rd = report(&d.join("vd"));
+    assert_eq!(
+        runs(&rd).0,
+        runs_planned,
+        "the direct validation made the planned runs"
+    );
+    assert_eq!(rp["fit"]["params"], rd["fit"]["params"]);
+    assert_eq!(rp["error"], rd["error"]);
+
+    // A plan option on a model that runs nothing, and a plan file that is not validate's own.
+    let e = refused(
+        d,
+        &[
+            "validate",
+            "--measured",
+            "t.csv",
+            "--plan",
+            "q.json",
+            "--no-plots",
+        ],
+    );
+    assert!(e.contains("--plan"), "{e}");
+    std::fs::write(d.join("mine.json"), "{\"mine\": 1}\n").unwrap();
+    let mut other = planned.to_vec();
+    other[8] = "mine.json";
+    let e = refused(d, &other);
+    assert!(e.contains("--plan") && e.contains("mine.json"), "{e}");
+    assert_eq!(
+        std::fs::read_to_string(d.join("mine.json")).unwrap(),
+        "{\"mine\": 1}\n"
+    );
+}

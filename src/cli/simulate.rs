@@ -503,6 +503,22 @@ fn print_case(c: &sw::CaseReport) {
     let r = &c.row;
     if let Some(e) = &c.error {
         eprintln!("[{}/{}] {}: FAILED: {e}", c.index + 1, c.total, c.name);
+    } else if r.iter().all(|(k, _)| k != "peak_radial_n") {
+        // A calibration test's run (a plan of `validate --plan`): its peak force.
+        eprintln!(
+            "[{}/{}] {}{}: peak force {} N; {} ({:.1} s)",
+            c.index + 1,
+            c.total,
+            c.name,
+            if c.skipped {
+                " (finished earlier, skipped)"
+            } else {
+                ""
+            },
+            short(cell(r, "peak_force_n")),
+            cell(r, "status"),
+            c.wall_s
+        );
     } else {
         eprintln!(
             "[{}/{}] {}{}: peak radial {} N, tangential {} N, resultant {} N; {}; Ra_c {} µm ({:.1} s)",

@@ -108,6 +108,13 @@ pub struct ValidateArgs {
     /// validation, a refit or a candidate search reuses every run already made.
     #[arg(long, value_name = "DIR")]
     cache: Option<PathBuf>,
+    /// DEM models: make no run; write the runs the validation needs and the cache does not
+    /// hold as a sweep plan into FILE (run it with `cutface simulate --plan FILE` or `cutface
+    /// slurm --plan FILE`) and exit with status 3; run the same command again when they are
+    /// made, until it finishes (status 0). Each round plans the runs the workbench can know it
+    /// needs at that point (a Jacobian's columns, every candidate's profile points).
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["synthesize", "history"])]
+    plan: Option<PathBuf>,
     /// Output folder for plots and the report (report.json).
     #[arg(long, value_name = "DIR", default_value = "validate_out")]
     out: PathBuf,
@@ -179,6 +186,7 @@ fn flag_of(key: &str) -> Option<String> {
         "observables" => "--observable",
         "candidates" => "--candidate",
         "cache" => "--cache",
+        "plan" => "--plan",
         _ => return None,
     };
     Some(if tail.is_empty() {
@@ -228,6 +236,9 @@ fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options, Fil
     }
     if let Some(c) = &a.cache {
         spec.set_dem_cache(c).map_err(as_flags)?;
+    }
+    if let Some(p) = &a.plan {
+        spec.set_dem_plan(p).map_err(as_flags)?;
     }
     spec.set_dem_progress(!a.json);
     for w in &a.with {
@@ -303,10 +314,19 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<ExitCode> {
     }
     cutface::safe_out::check(&a.out.join("report.json"))?;
     super::util::check_outputs(&[("--report", a.report.as_deref())])?;
+    if let Some(p) = &a.plan {
+        check_plan_file(p)?;
+    }
     let (data, spec, opts, filtered_out) = resolve(&a)?;
-    let mut run = validate(&data, &spec, &opts)
-        .map_err(as_flags)
-        .context("validate")?;
+    let mut run = match validate(&data, &spec, &opts) {
+        Ok(r) => r,
+        // The runs are written down: not an error, not finished either.
+        Err(cutface::Error::Pending(msg)) => {
+            println!("validate: {msg}");
+            return Ok(ExitCode::from(PENDING_EXIT));
+        }
+        Err(e) => return Err(anyhow::Error::from(as_flags(e)).context("validate")),
+    };
     run.report.data.filtered_out = filtered_out;
     if !a.no_plots {
         for p in save_plots(&run, &a.out, &a.plot_format)? {
@@ -345,6 +365,39 @@ pub fn run(a: ValidateArgs) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Exit status of `validate --plan` when runs are pending (0: finished, 2: an error).
+pub const PENDING_EXIT: u8 = 3;
+
+/// `--plan FILE`: a new file, or the plan an earlier round of `validate --plan` wrote (which
+/// the next round replaces); never an input or any other existing file.
+fn check_plan_file(p: &std::path::Path) -> anyhow::Result<()> {
+    let earlier_round = std::fs::read_to_string(p)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .is_some_and(|v| {
+            v["format"].as_str() == Some(cutface::experiment::sweep::PLAN_FORMAT)
+                && v["made_by"].as_str() == Some("validate")
+        });
+    if earlier_round {
+        cutface::safe_out::record(p);
+    }
+    cutface::safe_out::check(p).map_err(|e| {
+        anyhow::anyhow!(
+            "--plan: {e}{}",
+            if p.is_file() && !earlier_round {
+                " (it is not a plan written by `validate --plan`)"
+            } else {
+                ""
+            }
+        )
+    })?;
+    cutface::safe_out::check_dir(
+        p.parent().unwrap_or(std::path::Path::new(".")),
+        "--plan's folder",
+    )?;
+    Ok(())
 }
 
 /// `--synthesize`: DEM measurements for the conditions of `conditions`.

@@ -7,11 +7,9 @@
 //! the full scenario — so a refit, a candidate search or a second validation never runs a
 //! scenario twice.
 
-use super::calibrate::measure_peak;
-use super::cut::{self, CaseOptions};
 use super::sweep::{
-    from_value, full_value, get_number, matching_keys, resolve_key, scenario_fingerprint,
-    set_number, store,
+    fingerprint, from_value, full_value, get_number, matching_keys, resolve_key, run_one,
+    scenario_fingerprint, set_number, store, Case, Plan, PlannedRun, PLAN_FORMAT,
 };
 use super::{Scenario, ScenarioFile};
 use crate::error::{Error, Result};
@@ -34,6 +32,8 @@ struct Cond {
     label: String,
     /// Scenario file stem (run names start with it).
     stem: String,
+    /// The scenario file.
+    config: PathBuf,
     /// Folder its relative paths start from.
     base: PathBuf,
     /// The full scenario (every field) with the mapped condition values set.
@@ -66,6 +66,17 @@ struct Shared {
     reused: AtomicUsize,
     failed: AtomicUsize,
     errors: Mutex<Vec<String>>,
+    /// Plan mode: the runs needed and not in the cache, by name.
+    pending: Mutex<BTreeMap<String, Run>>,
+}
+
+/// One run of a condition at a parameter set: the case (named `<stem>__<scenario
+/// fingerprint>`), its fingerprint as a plan's run and its scenario fingerprint (the cache key).
+#[derive(Debug, Clone)]
+struct Run {
+    case: Case,
+    fp: String,
+    sfp: String,
 }
 
 /// The DEM model (see the module doc).
@@ -132,6 +143,7 @@ impl DemModel {
                 reused: AtomicUsize::new(0),
                 failed: AtomicUsize::new(0),
                 errors: Mutex::new(Vec::new()),
+                pending: Mutex::new(BTreeMap::new()),
             }),
             cfg,
         }
@@ -206,14 +218,22 @@ impl DemModel {
     fn stats(&self, theta: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
         let no = self.cfg.observables.len();
         let section = section::Params::default();
-        // Every (condition, seed) run's key.
-        let mut keys: Vec<Vec<(String, String, Scenario)>> = Vec::new();
+        // Every (condition, seed) run.
+        let mut keys: Vec<Vec<Run>> = Vec::new();
         for c in &self.prep.conds {
             let mut per = Vec::new();
             for &s in &self.cfg.seeds {
-                let sc = self.scenario(c, theta, s)?;
-                let fp = scenario_fingerprint(&sc, &section);
-                per.push((format!("{}__{fp}", c.stem), fp, sc));
+                let scenario = self.scenario(c, theta, s)?;
+                let sfp = scenario_fingerprint(&scenario, &section);
+                let case = Case {
+                    name: format!("{}__{sfp}", c.stem),
+                    config: c.config.clone(),
+                    base: c.base.clone(),
+                    scenario,
+                    swept: Vec::new(),
+                };
+                let fp = fingerprint(&case, &section);
+                per.push(Run { case, fp, sfp });
             }
             keys.push(per);
         }
@@ -225,7 +245,7 @@ impl DemModel {
             for o in 0..no {
                 let xs: Vec<f64> = per
                     .iter()
-                    .filter_map(|(_, fp, _)| memo.get(fp).cloned().flatten())
+                    .filter_map(|r| memo.get(&r.sfp).cloned().flatten())
                     .map(|v| v[o])
                     .filter(|x| x.is_finite())
                     .collect();
@@ -254,33 +274,31 @@ impl DemModel {
         Ok((mean, var))
     }
 
-    /// Runs (or finds in the cache) every run of `keys` not in memory yet.
-    fn run_missing(&self, keys: &[Vec<(String, String, Scenario)>]) -> Result<()> {
+    /// Runs (or finds in the cache) every run of `keys` not in memory yet; in plan mode, writes
+    /// those the cache does not hold into the plan instead and stops with
+    /// [`Error::Pending`].
+    fn run_missing(&self, keys: &[Vec<Run>]) -> Result<()> {
         let _guard = self.shared.running.lock().expect("run lock");
-        let mut todo: Vec<(String, String, Scenario, PathBuf)> = Vec::new();
+        let mut todo: Vec<&Run> = Vec::new();
         {
             let mut memo = self.shared.memo.lock().expect("memo lock");
-            for (ci, per) in keys.iter().enumerate() {
-                for (name, fp, sc) in per {
-                    if memo.contains_key(fp) || todo.iter().any(|t| &t.1 == fp) {
-                        continue;
-                    }
-                    if let Some(v) = self.cached(name, fp) {
-                        self.shared.reused.fetch_add(1, Ordering::Relaxed);
-                        memo.insert(fp.clone(), v);
-                        continue;
-                    }
-                    todo.push((
-                        name.clone(),
-                        fp.clone(),
-                        sc.clone(),
-                        self.prep.conds[ci].base.clone(),
-                    ));
+            for run in keys.iter().flatten() {
+                if memo.contains_key(&run.sfp) || todo.iter().any(|t| t.sfp == run.sfp) {
+                    continue;
                 }
+                if let Some(v) = self.cached(run) {
+                    self.shared.reused.fetch_add(1, Ordering::Relaxed);
+                    memo.insert(run.sfp.clone(), v);
+                    continue;
+                }
+                todo.push(run);
             }
         }
         if todo.is_empty() {
             return Ok(());
+        }
+        if let Some(plan) = &self.cfg.plan {
+            return Err(self.plan_runs(plan, &todo));
         }
         if self.cfg.progress {
             let (made, reused, _) = self.run_counts().expect("counts");
@@ -298,7 +316,7 @@ impl DemModel {
         // evaluating Jacobian columns or candidates.
         let results: Vec<(String, Option<Vec<f64>>)> = self.shared.pool.install(|| {
             todo.par_iter()
-                .map(|(name, fp, sc, base)| (fp.clone(), self.run_one(name, fp, sc, base)))
+                .map(|run| (run.sfp.clone(), self.make(run)))
                 .collect()
         });
         let mut memo = self.shared.memo.lock().expect("memo lock");
@@ -308,15 +326,70 @@ impl DemModel {
         Ok(())
     }
 
+    /// Plan mode: adds `todo` to the runs pending, writes them all (in name order) as the plan
+    /// file and returns the error that stops the evaluation.
+    fn plan_runs(&self, path: &Path, todo: &[&Run]) -> Error {
+        let mut pending = self.shared.pending.lock().expect("pending lock");
+        for r in todo {
+            pending.insert(r.case.name.clone(), (*r).clone());
+        }
+        let abs = crate::safe_out::normalise;
+        let plan = Plan {
+            format: PLAN_FORMAT.to_string(),
+            out: abs(&self.shared.cache),
+            section: section::Params::default(),
+            axes: Vec::new(),
+            runs: pending
+                .values()
+                .enumerate()
+                .map(|(index, r)| PlannedRun {
+                    index,
+                    name: r.case.name.clone(),
+                    fingerprint: r.fp.clone(),
+                    scenario_fingerprint: r.sfp.clone(),
+                    config: abs(&r.case.config),
+                    base: abs(&r.case.base),
+                    swept: Vec::new(),
+                    scenario: r.case.scenario.clone(),
+                })
+                .collect(),
+            made_by: Some("validate".to_string()),
+        };
+        let written = plan
+            .to_json()
+            .and_then(|text| crate::table::write_atomic(path, text.as_bytes()));
+        if let Err(e) = written {
+            return e;
+        }
+        let (_, reused, _) = self.run_counts().expect("counts");
+        Error::Pending(format!(
+            "{} DEM run(s) this validation needs are not in the run cache {} ({} found there): \
+             wrote them as the plan {}; make them with `cutface simulate --plan {}` (or on Slurm: \
+             `cutface slurm --plan {} --out job.sh` and `sbatch job.sh`), then run this \
+             validate again: it continues from the cache",
+            plan.runs.len(),
+            self.shared.cache.display(),
+            reused,
+            path.display(),
+            path.display(),
+            path.display()
+        ))
+    }
+
     /// The observables of a stored run (None inside: it failed), or None when not stored.
-    fn cached(&self, name: &str, fp: &str) -> Option<Option<Vec<f64>>> {
-        match store::lookup(&self.shared.cache, name, fp) {
-            store::Stored::Complete { row, .. } => return Some(self.values(&row)),
-            store::Stored::Failed { .. } => return Some(None),
-            store::Stored::Missing => {}
+    fn cached(&self, run: &Run) -> Option<Option<Vec<f64>>> {
+        let cache = &self.shared.cache;
+        // Made as a plan's run or by this model (the fingerprint of the run), or by an
+        // earlier version (which keyed its runs by the scenario fingerprint alone).
+        for fp in [&run.fp, &run.sfp] {
+            match store::lookup(cache, &run.case.name, fp) {
+                store::Stored::Complete { row, .. } => return Some(self.values(&row)),
+                store::Stored::Failed { .. } => return Some(None),
+                store::Stored::Missing => {}
+            }
         }
         // A run made under another name (a sweep or a plan in the same folder).
-        let row = store::cached_row(&self.shared.cache, fp)?;
+        let row = store::cached_row(cache, &run.sfp)?;
         Some(self.values(&row))
     }
 
@@ -339,46 +412,17 @@ impl DemModel {
         )
     }
 
-    /// Makes one run into the cache; its observables, or None when it failed.
-    fn run_one(&self, name: &str, fp: &str, sc: &Scenario, base: &Path) -> Option<Vec<f64>> {
+    /// Makes one run into the cache, as a plan's run would be made; its observables, or None
+    /// when it failed.
+    fn make(&self, run: &Run) -> Option<Vec<f64>> {
         let cache = &self.shared.cache;
+        let name = &run.case.name;
         let ran = store::RanBy::here("validate");
         store::clear(cache, name);
         let dir = store::run_dir(cache, name);
-        let threads = self.cfg.threads;
-        let out: Result<Vec<(String, String)>> = if sc.tool.is_some() {
-            cut::run_case(
-                sc,
-                base,
-                &dir,
-                name,
-                &[],
-                CaseOptions {
-                    threads,
-                    section: section::Params::default(),
-                    progress: None,
-                },
-            )
-            .map(|o| o.row)
-        } else {
-            std::fs::create_dir_all(&dir)
-                .map_err(|e| Error::io(&dir, e))
-                .and_then(|_| measure_peak(sc, base, threads))
-                .and_then(|m| {
-                    Table::new(["sample"]).write_csv(&dir.join("scores.csv"))?;
-                    let status = match m.status.failure() {
-                        None => "ok".to_string(),
-                        Some(f) => format!("failed: {f}"),
-                    };
-                    Ok(vec![
-                        ("peak_force_n".to_string(), fmt_f64(m.peak_n)),
-                        ("wall_s".to_string(), fmt_f64(m.wall_s)),
-                        ("status".to_string(), status),
-                    ])
-                })
-        };
-        match out.and_then(|row| {
-            store::mark_complete(cache, name, fp, fp, &row, &ran)?;
+        let section = section::Params::default();
+        match run_one(&run.case, &dir, &[], self.cfg.threads, &section).and_then(|row| {
+            store::mark_complete(cache, name, &run.fp, &run.sfp, &row, &ran)?;
             Ok(row)
         }) {
             Ok(row) => {
@@ -396,7 +440,7 @@ impl DemModel {
                     ("status".to_string(), "failed".to_string()),
                     ("error".to_string(), e.to_string()),
                 ];
-                let _ = store::mark_failed(cache, name, fp, fp, &row, &ran);
+                let _ = store::mark_failed(cache, name, &run.fp, &run.sfp, &row, &ran);
                 self.shared
                     .errors
                     .lock()
@@ -609,6 +653,7 @@ impl Model for DemModel {
                 .collect();
             conds.push(Cond {
                 label,
+                config: sf.path.clone(),
                 stem: sf
                     .path
                     .file_stem()

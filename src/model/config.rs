@@ -381,6 +381,22 @@ impl ModelSpec {
         }
     }
 
+    /// Puts a DEM model in plan mode (`--plan`): the runs it needs and the cache does not hold
+    /// are written to `path` as a sweep plan instead of being made; an error for any other
+    /// model.
+    pub fn set_dem_plan(&mut self, path: &Path) -> Result<()> {
+        match &mut self.kind {
+            ModelKind::Dem(d) => {
+                std::sync::Arc::make_mut(d).plan = Some(path.to_path_buf());
+                Ok(())
+            }
+            _ => Err(Error::param(
+                "plan",
+                "only a DEM model (`model = \"dem\"`) has runs to plan",
+            )),
+        }
+    }
+
     /// Sets a DEM model's run cache folder (`--cache`); an error for any other model.
     pub fn set_dem_cache(&mut self, dir: &Path) -> Result<()> {
         match &mut self.kind {
@@ -800,6 +816,7 @@ fn dem_config(m: &ModelToml, path: &Path) -> Result<DemConfig> {
         cache: m.cache.as_ref().map(|c| resolve(path, c)),
         fd_step: m.fd_step.unwrap_or(0.1),
         progress: false,
+        plan: None,
     };
     cfg.check(&path.display().to_string())?;
     Ok(cfg)

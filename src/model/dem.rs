@@ -64,6 +64,10 @@ pub struct DemConfig {
     pub fd_step: f64,
     /// Print a line on stderr before each batch of new runs (the CLI sets it).
     pub progress: bool,
+    /// Plan mode (`validate --plan FILE`): runs not in the cache are not made but written to
+    /// this plan file (a sweep plan into the cache folder), and the evaluation stops with
+    /// [`Error::Pending`](crate::Error::Pending).
+    pub plan: Option<PathBuf>,
 }
 
 /// Observables a DEM model predicts unless the file lists its own.

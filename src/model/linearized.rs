@@ -39,43 +39,7 @@ impl<'a> Linearized<'a> {
     /// Linearises `inner` at `theta0` (its full parameter vector), evaluating it through
     /// `cache` (so evaluations already done are reused).
     pub fn new(inner: &'a dyn Model, cache: &BaseCache, theta0: &[f64]) -> Result<Self> {
-        let base = cache.get(inner, theta0)?;
-        let params = inner.params();
-        let free: Vec<usize> = (0..params.len()).filter(|&j| params[j].free).collect();
-        let cols = free
-            .iter()
-            .map(|&j| {
-                let p = &params[j];
-                let scale = p.value.abs().max(1e-2 * (p.hi - p.lo)).max(1e-12);
-                let mut h = inner.fd_step().unwrap_or(1e-6) * theta0[j].abs().max(scale);
-                if theta0[j] + h > p.hi {
-                    h = -h;
-                }
-                let mut t = theta0.to_vec();
-                t[j] += h;
-                let f = cache.get(inner, &t)?;
-                let col = f
-                    .iter()
-                    .zip(base.iter())
-                    .map(|(a, b)| {
-                        let d = (a - b) / h;
-                        if d.is_finite() {
-                            d
-                        } else {
-                            0.0
-                        }
-                    })
-                    .collect();
-                Ok((j, col))
-            })
-            .collect::<Result<_>>()?;
-        Ok(Linearized {
-            inner,
-            theta0: theta0.to_vec(),
-            base,
-            cols,
-            profiles: Vec::new(),
-        })
+        Self::with_profiles(inner, cache, theta0, &[])
     }
 
     /// As [`Linearized::new`], but the parameters of `profiled` follow the model through
@@ -89,26 +53,72 @@ impl<'a> Linearized<'a> {
         theta0: &[f64],
         profiled: &[usize],
     ) -> Result<Self> {
-        let mut l = Self::new(inner, cache, theta0)?;
-        l.cols.retain(|(j, _)| !profiled.contains(j));
-        for &j in profiled {
-            let p = &inner.params()[j];
-            if !p.free {
-                continue;
+        let params = inner.params();
+        let base = cache.get(inner, theta0);
+        let at = |j: usize, v: f64| {
+            let mut t = theta0.to_vec();
+            t[j] = v;
+            cache.get(inner, &t)
+        };
+        // Every evaluation first, then the first error (see `all_or_first_error`).
+        let mut steps = Vec::new();
+        let mut columns = Vec::new();
+        let mut profiles = Vec::new();
+        for (j, p) in params.iter().enumerate().filter(|(_, p)| p.free) {
+            if profiled.contains(&j) {
+                let pts = profile_points(p, theta0[j]);
+                let outs = pts.iter().map(|&v| at(j, v)).collect::<Vec<_>>();
+                profiles.push((j, pts, outs));
+            } else {
+                let scale = p.value.abs().max(1e-2 * (p.hi - p.lo)).max(1e-12);
+                let mut h = inner.fd_step().unwrap_or(1e-6) * theta0[j].abs().max(scale);
+                if theta0[j] + h > p.hi {
+                    h = -h;
+                }
+                steps.push((j, h));
+                columns.push(at(j, theta0[j] + h));
             }
-            let pts = profile_points(p, theta0[j]);
-            let outs = pts
-                .iter()
-                .map(|&v| {
-                    let mut t = theta0.to_vec();
-                    t[j] = v;
-                    cache.get(inner, &t)
-                })
-                .collect::<Result<Vec<_>>>()?;
-            l.profiles.push((j, pts, outs));
         }
-        Ok(l)
+        let base = base?;
+        let columns = all_or_first_error(columns)?;
+        let profiles = profiles
+            .into_iter()
+            .map(|(j, pts, outs)| Ok((j, pts, all_or_first_error(outs)?)))
+            .collect::<Result<Vec<_>>>()?;
+        let cols = steps
+            .iter()
+            .zip(columns)
+            .map(|(&(j, h), f)| {
+                let col = f
+                    .iter()
+                    .zip(base.iter())
+                    .map(|(a, b)| {
+                        let d = (a - b) / h;
+                        if d.is_finite() {
+                            d
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect();
+                (j, col)
+            })
+            .collect();
+        Ok(Linearized {
+            inner,
+            theta0: theta0.to_vec(),
+            base,
+            cols,
+            profiles,
+        })
     }
+}
+
+/// The values, or the first error — after every evaluation was made: a model that writes its
+/// missing runs down instead of making them (`validate --plan`) then writes all of them, the
+/// same set whatever the evaluation order.
+fn all_or_first_error<T>(items: Vec<Result<T>>) -> Result<Vec<T>> {
+    items.into_iter().collect()
 }
 
 /// Piecewise-linear interpolation (linear extrapolation past the ends) of the outputs at `x`

@@ -1111,11 +1111,18 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
             })
             .collect();
         let mut ranking = Vec::new();
+        let mut pending = None;
         for (r, e) in results.into_iter().zip(&tried) {
             match r {
                 Ok(c) => ranking.push(c),
+                // Runs written down for another process (`--plan`): every candidate has
+                // written its own, and the search stops until they are made.
+                Err(err @ Error::Pending(_)) => pending = Some(err),
                 Err(err) => skipped.push((e.name.clone(), format!("fit failed: {err}"))),
             }
+        }
+        if let Some(err) = pending {
+            return Err(err);
         }
         let adj = holm(&ranking.iter().map(|c| c.lrt_p).collect::<Vec<_>>());
         for (c, a) in ranking.iter_mut().zip(adj) {

@@ -25,7 +25,7 @@ pub use plan::{
     PLAN_FORMAT,
 };
 pub use runner::{
-    condition_summary, merge, run_cases, run_sweep, CaseReport, SweepOptions, SweepReport,
+    condition_summary, merge, run_cases, run_one, run_sweep, CaseReport, SweepOptions, SweepReport,
     SEED_KEY, SUMMARY_CSV,
 };
 pub use slurm::{job_script, SlurmOptions};

@@ -409,6 +409,10 @@ pub struct Plan {
     pub axes: Vec<SweepAxis>,
     /// The runs, in sweep order.
     pub runs: Vec<PlannedRun>,
+    /// `validate` for the runs a DEM validation needs (`validate --plan`; its next round
+    /// replaces the file); absent for a sweep.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub made_by: Option<String>,
 }
 
 impl Plan {
@@ -434,6 +438,7 @@ impl Plan {
                     scenario: c.scenario.clone(),
                 })
                 .collect(),
+            made_by: None,
         }
     }
 

@@ -309,24 +309,12 @@ pub fn run_cases(
             Stored::Failed { .. } | Stored::Missing => {
                 store::clear(&opts.out, &case.name);
                 let cond = case_conditions(case, &axis_keys);
-                let out = cut::run_case(
-                    &case.scenario,
-                    &case.base,
-                    &dir,
-                    &case.name,
-                    &cond,
-                    CaseOptions {
-                        threads: opts.threads,
-                        section: opts.section.clone(),
-                        progress: None,
-                    },
-                )
-                .and_then(|o| {
-                    store::mark_complete(&opts.out, &case.name, &fp, &sfp, &o.row, &ran)?;
-                    Ok(o)
+                let out = run_one(case, &dir, &cond, opts.threads, &opts.section).and_then(|row| {
+                    store::mark_complete(&opts.out, &case.name, &fp, &sfp, &row, &ran)?;
+                    Ok(row)
                 });
                 match out {
-                    Ok(o) => report(o.row, false, None),
+                    Ok(row) => report(row, false, None),
                     Err(e) => {
                         let row = failed_row(case, &cond, &e, t.elapsed().as_secs_f64());
                         // Best effort: a run whose folder cannot be written may not be able
@@ -353,6 +341,48 @@ pub fn run_cases(
         .into_iter()
         .flatten()
         .collect())
+}
+
+/// Runs one case into `dir` and returns its results row: a cutting scenario through
+/// [`cut::run_case`] (its faces scored with `section`), any other (the bench, tensile,
+/// compression or shear test — a DEM model's runs, planned by `validate --plan`) to its peak
+/// force, with an empty faces table.
+pub fn run_one(
+    case: &Case,
+    dir: &Path,
+    cond: &[(String, String)],
+    threads: usize,
+    section: &section::Params,
+) -> Result<Vec<(String, String)>> {
+    if case.scenario.tool.is_some() {
+        return cut::run_case(
+            &case.scenario,
+            &case.base,
+            dir,
+            &case.name,
+            cond,
+            CaseOptions {
+                threads,
+                section: section.clone(),
+                progress: None,
+            },
+        )
+        .map(|o| o.row);
+    }
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let m = crate::experiment::calibrate::measure_peak(&case.scenario, &case.base, threads)?;
+    Table::new(["sample"]).write_csv(&dir.join("scores.csv"))?;
+    let status = match m.status.failure() {
+        None => "ok".to_string(),
+        Some(f) => format!("failed: {f}"),
+    };
+    let mut row = cond.to_vec();
+    row.extend([
+        ("peak_force_n".to_string(), fmt_f64(m.peak_n)),
+        ("wall_s".to_string(), fmt_f64(m.wall_s)),
+        ("status".to_string(), status),
+    ]);
+    Ok(row)
 }
 
 /// Builds the merged outputs in `out` from the run store, in plan order: `results.csv` and
