@@ -1298,3 +1298,130 @@ fn inequality_observations_are_hinge_terms_of_chi2() {
     .to_string();
     assert!(e.contains("blade_angle_deg=11"), "{e}");
 }
+
+/// A simulation on its own packings: peak force a·(1 + tilt·(θ − 40°)/40°), where `tilt` is
+/// the packings' chance trend with the blade angle (`own` on the fitted packings, `held` on
+/// held-out ones) — the way a chaotic model's scatter can look like an effect.
+#[derive(Clone)]
+struct Packings {
+    params: Vec<cutface::model::Param>,
+    outputs: Vec<String>,
+    angle: Vec<f64>,
+    own: f64,
+    held: f64,
+    on_held: bool,
+}
+
+impl cutface::model::Model for Packings {
+    fn name(&self) -> &str {
+        "packings"
+    }
+    fn observables(&self) -> &[String] {
+        &self.outputs
+    }
+    fn params(&self) -> &[cutface::model::Param] {
+        &self.params
+    }
+    fn prepare(
+        &mut self,
+        rows: cutface::model::RowsView<'_>,
+    ) -> cutface::Result<Vec<Option<String>>> {
+        let v = rows.vars.index("blade_angle_deg").unwrap();
+        self.angle = (0..rows.cond_index.len())
+            .map(|r| rows.vars.get(v, r))
+            .collect();
+        Ok(vec![None; self.angle.len()])
+    }
+    fn evaluate(&self, theta: &[f64]) -> cutface::Result<Vec<f64>> {
+        let tilt = if self.on_held { self.held } else { self.own };
+        Ok(self
+            .angle
+            .iter()
+            .map(|a| theta[0] * (1.0 + tilt * (a - 40.0) / 40.0))
+            .collect())
+    }
+    fn on_held_out_packings(&self) -> Option<cutface::model::HeldOutPackings> {
+        let mut m = self.clone();
+        m.on_held = true;
+        Some(cutface::model::HeldOutPackings {
+            held: Box::new(m),
+            pooled: Box::new(self.clone()),
+            held_count: 1,
+            pooled_count: 2,
+            label: "the other packings".into(),
+        })
+    }
+}
+
+/// A candidate that fits the model's own packings' scatter is not supported once held-out
+/// packings are run (the null set of the DEM's hidden-effect bench); a real effect is
+/// confirmed there. Hand-made: data 10·(1 + t·(θ − 40)/40) with t = 0 (null) or 0.15 (real),
+/// 8 angles × 3 rows, 2 % noise; the model's own packings tilt by 0.15 in the null case, its
+/// held-out ones not at all.
+#[test]
+fn a_candidate_that_fits_the_packings_scatter_is_not_confirmed_on_held_out_packings() {
+    let tilt = parse_effects_toml(
+        "[effect.tilt]\ndescription = \"force trend with the blade angle\"\n\
+         factor = \"1 + c * (blade_angle_deg - 40) / 40\"\nparams.c = { value = 0, lo = -1, hi = 1 }\n",
+        Path::new("tilt.toml"),
+    )
+    .unwrap();
+    for (data_tilt, own, confirmed) in [(0.0, 0.15, false), (0.15, 0.0, true)] {
+        let mut t = cutface::table::Table::new(["blade_angle_deg", "sample", "peak_force_n"]);
+        let mut k = 0;
+        for a in [10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 75.0] {
+            for s in 0..3 {
+                // A fixed ±2 % pattern instead of random noise: the figures below by hand.
+                let noise = [0.02, -0.02, 0.0][(s + k) % 3];
+                let y = 10.0 * (1.0 + data_tilt * (a - 40.0) / 40.0) * (1.0 + noise);
+                t.rows
+                    .push(vec![a.to_string(), format!("s{s}"), y.to_string()]);
+            }
+            k += 1;
+        }
+        let model = Packings {
+            params: vec![cutface::model::Param::free(
+                "a",
+                8.0,
+                1.0,
+                100.0,
+                "N",
+                "force scale",
+            )],
+            outputs: vec!["peak_force_n".into()],
+            angle: Vec::new(),
+            own,
+            held: 0.0,
+            on_held: false,
+        };
+        let mut spec = ModelSpec::custom(
+            "packings",
+            std::sync::Arc::new(move || Box::new(model.clone()) as Box<dyn cutface::model::Model>),
+        );
+        spec.add_user_effects(tilt.clone()).unwrap();
+        let opts = Options {
+            noise: cutface::validate::NoiseSpec::Relative(0.02),
+            candidates: Some(vec!["tilt".into()]),
+            ..Options::default()
+        };
+        let r = run(&t, &spec, &opts);
+        let c = r.candidates.unwrap();
+        let k = &c.ranking[0];
+        assert_eq!(k.name, "tilt");
+        // On its own packings the candidate is a clear improvement either way.
+        assert!(k.lrt_p_holm < 1e-6, "{}", k.lrt_p_holm);
+        let h = k.held_out.as_ref().expect("tested on held-out packings");
+        assert_eq!(h.packings, "the other packings");
+        assert_eq!(k.supported, confirmed, "data tilt {data_tilt}: {h:?}");
+        if confirmed {
+            assert!(h.chi2 < h.chi2_base && h.p_holm < 1e-6, "{h:?}");
+        } else {
+            // The base fits the held-out packings already; the tilt fitted to the own ones
+            // (c ≈ −0.15) makes them worse.
+            assert!(
+                h.chi2 > h.chi2_base && h.lrt == 0.0 && h.p == 1.0 && h.p_holm == 1.0,
+                "{h:?}"
+            );
+        }
+    }
+}

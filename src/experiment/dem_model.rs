@@ -13,7 +13,9 @@ use super::sweep::{
 };
 use super::{Scenario, ScenarioFile};
 use crate::error::{Error, Result};
-use crate::model::{DemAction, DemConfig, Effect, EffectKind, Model, Param, RowsView};
+use crate::model::{
+    DemAction, DemConfig, Effect, EffectKind, HeldOutPackings, Model, Param, RowsView,
+};
 use crate::section;
 use crate::sim::Packing;
 use crate::table::{fmt_f64, Table};
@@ -22,6 +24,10 @@ use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
+
+/// The held-out packings of a DEM model are its seeds plus this (seeds 1, 2 → 1001, 1002):
+/// packings neither the fits nor, unless a user picks such seeds, the measurements used.
+pub const HELD_OUT_SEED_OFFSET: u64 = 1000;
 
 /// Default run-cache folder name, beside the model file.
 pub const DEFAULT_CACHE: &str = "dem-cache";
@@ -715,6 +721,36 @@ impl Model for DemModel {
         }
         m.effects.push(e.clone());
         Some(m.check_keys().map(|_| Box::new(m) as Box<dyn Model>))
+    }
+    fn on_held_out_packings(&self) -> Option<HeldOutPackings> {
+        let held: Vec<u64> = self
+            .cfg
+            .seeds
+            .iter()
+            .map(|s| s + HELD_OUT_SEED_OFFSET)
+            .collect();
+        let on = |seeds: Vec<u64>| {
+            let mut cfg = (*self.cfg).clone();
+            cfg.seeds = seeds;
+            let mut m = self.clone();
+            m.cfg = Arc::new(cfg);
+            Box::new(m) as Box<dyn Model>
+        };
+        let label = format!(
+            "packing seeds {}",
+            held.iter()
+                .map(|s| s.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let pooled: Vec<u64> = self.cfg.seeds.iter().chain(&held).copied().collect();
+        Some(HeldOutPackings {
+            held_count: held.len(),
+            pooled_count: pooled.len(),
+            held: on(held),
+            pooled: on(pooled),
+            label,
+        })
     }
     fn run_counts(&self) -> Option<(usize, usize, usize)> {
         Some((

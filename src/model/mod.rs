@@ -217,6 +217,28 @@ pub trait Model: Send + Sync {
     fn run_counts(&self) -> Option<(usize, usize, usize)> {
         None
     }
+    /// The same model (its effects built in, prepared for the same rows) on packings it has
+    /// not been fitted on: a simulation whose response to a parameter is chaotic can fit its
+    /// own packings' scatter, and a candidate is confirmed only when its improvement holds on
+    /// these. None for a deterministic model.
+    fn on_held_out_packings(&self) -> Option<HeldOutPackings> {
+        None
+    }
+}
+
+/// A model on held-out packings ([`Model::on_held_out_packings`]).
+pub struct HeldOutPackings {
+    /// The model on the held-out packings alone.
+    pub held: Box<dyn Model>,
+    /// The model on its own and the held-out packings together: its
+    /// [`Model::prediction_variance`] is the packings' scatter with the dof of both.
+    pub pooled: Box<dyn Model>,
+    /// Held-out packings per condition.
+    pub held_count: usize,
+    /// Packings of `pooled` per condition.
+    pub pooled_count: usize,
+    /// Which packings (`packing seeds 1001, 1002`).
+    pub label: String,
 }
 
 /// Whether `name` matches `pattern` (`*` matches any run of characters).

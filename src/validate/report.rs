@@ -165,6 +165,31 @@ pub struct Candidate {
     /// outputs, which costs no run.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub runs: Option<usize>,
+    /// A simulation's candidate that passed the test on the model's own packings, tested
+    /// again on held-out ones; `supported` needs both.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub held_out: Option<HeldOut>,
+}
+
+/// A candidate's improvement on packings the fits did not use: the base and the candidate,
+/// each at its fitted parameters, run on other seeds.
+#[derive(Debug, Clone, Serialize)]
+pub struct HeldOut {
+    /// Which packings (`packing seeds 1001, 1002`).
+    pub packings: String,
+    /// χ² of the base model there.
+    pub chi2_base: f64,
+    /// χ² with the candidate there.
+    pub chi2: f64,
+    /// (χ²(base) − χ²(with))/φ, the LRT's φ.
+    pub lrt: f64,
+    /// Its p-value (χ² with k dof).
+    pub p: f64,
+    /// Holm-adjusted over the candidates tested on held-out packings; the improvement is
+    /// confirmed when below the level.
+    pub p_holm: f64,
+    /// Runs it cost.
+    pub runs: usize,
 }
 
 /// The candidate search.
@@ -557,8 +582,14 @@ impl Report {
         if let Some(c) = &self.candidates {
             let _ = writeln!(
                 w,
-                "\ncandidate effects (each fitted with the model; {}-fold CV; supported = LRT p (Holm) < {} and CV better):",
-                c.folds, c.alpha
+                "\ncandidate effects (each fitted with the model; {}-fold CV; supported = LRT p (Holm) < {} and CV better{}):",
+                c.folds,
+                c.alpha,
+                if c.ranking.iter().any(|k| k.held_out.is_some()) {
+                    ", and confirmed on held-out packings"
+                } else {
+                    ""
+                }
             );
             let _ = writeln!(
                 w,
@@ -597,6 +628,25 @@ impl Report {
                         " (did not converge)"
                     }
                 );
+            }
+            for k in &c.ranking {
+                if let Some(h) = &k.held_out {
+                    let _ = writeln!(
+                        w,
+                        "  held out: {} on {}: χ² {} → {} (base → with it), p (Holm) = {}: {} ({} runs)",
+                        k.name,
+                        h.packings,
+                        num(h.chi2_base),
+                        num(h.chi2),
+                        pval(h.p_holm),
+                        if h.p_holm < c.alpha {
+                            "confirmed"
+                        } else {
+                            "NOT confirmed: the improvement was the fitted packings' scatter"
+                        },
+                        h.runs
+                    );
+                }
             }
             for (n, why) in &c.skipped {
                 let _ = writeln!(w, "  skipped {n}: {why}");

@@ -207,6 +207,20 @@ impl Ctx<'_> {
         Evaluator::new(self.model, self.vars, self.cache, effects)?.predict(theta)
     }
 
+    /// χ² of model + `effects` at `theta`: the fitted points and the relations.
+    fn chi2_at(&self, effects: &[&Effect], theta: &[f64]) -> Result<f64> {
+        let pred = self.predict(effects, theta)?;
+        let no = self.model.observables().len();
+        let s: f64 = self
+            .points
+            .iter()
+            .filter(|p| p.fit)
+            .map(|p| ((p.y - pred[p.row() * no + p.out()]) / p.sigma).powi(2))
+            .chain(self.rels.iter().map(|r| r.residual(&pred, no).powi(2)))
+            .sum();
+        Ok(if s.is_finite() { s } else { f64::INFINITY })
+    }
+
     /// K-fold cross-validated mean squared standardised residual, warm-started at `theta`.
     fn cv(&self, effects: &[&Effect], theta: &[f64], folds: usize) -> Result<f64> {
         let no = self.model.observables().len();
@@ -678,18 +692,27 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
     // A model with its own scatter (the DEM over its seeds): its prediction's variance adds
     // to the measurement's, once, at the initial parameters.
     let nm = model.params().len();
-    if let Some(var) = model.prediction_variance(&start[..nm])? {
-        let no = model.observables().len();
-        // The model's error is common to every row of a condition: each row carries it m
-        // times (m rows of the condition and observable), so that the condition's mean has
-        // the variance s²/m + var — rows treated as independent would count it m times over.
+    // The model's error is common to every row of a condition: each row carries it m times
+    // (m rows of the condition and observable), so that the condition's mean has the
+    // variance s²/m + var — rows treated as independent would count it m times over.
+    let rows_of = |points: &[Point]| {
         let mut m: std::collections::HashMap<(usize, usize), f64> = Default::default();
-        for p in points.iter() {
+        for p in points {
             *m.entry((data.cond_index[p.row()], p.out())).or_default() += 1.0;
         }
+        points
+            .iter()
+            .map(|p| m[&(data.cond_index[p.row()], p.out())])
+            .collect::<Vec<f64>>()
+    };
+    // The measured σ of each point before a model's scatter is added to it.
+    let measured_sigma: Vec<f64> = points.iter().map(|p| p.sigma).collect();
+    if let Some(var) = model.prediction_variance(&start[..nm])? {
+        let no = model.observables().len();
+        let m = rows_of(&points);
         let mut ratios: Vec<f64> = Vec::new();
-        for p in points.iter_mut() {
-            let v = var[p.row() * no + p.out()] * m[&(data.cond_index[p.row()], p.out())];
+        for (p, m) in points.iter_mut().zip(&m) {
+            let v = var[p.row() * no + p.out()] * m;
             if v.is_finite() && v > 0.0 {
                 let s = (p.sigma * p.sigma + v).sqrt();
                 ratios.push(s / p.sigma);
@@ -1040,6 +1063,7 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
                 supported: false,
                 params,
                 runs,
+                held_out: None,
             }
         };
         // A DEM candidate: the model with the effect built in, started at the base fit and
@@ -1194,6 +1218,93 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
             for (c, a) in ranking.iter_mut().zip(adj) {
                 c.lrt_p_holm = a;
                 c.supported = c.converged && a < opts.alpha && c.cv < base_cv;
+            }
+        }
+        // A simulation answers a parameter change with a new pattern of breaking bonds on each
+        // packing, so a fit can tune a parameter to its own packings' scatter (the null set of
+        // the hidden-effect bench: a 5× bond stiffness "supported"). A supported candidate is
+        // therefore run again on held-out packings, base and candidate each at its fitted
+        // parameters, and stays supported only when the improvement holds there (Holm over
+        // the candidates tested). The held-out points' σ: the measured σ plus the scatter of
+        // the held-out mean, estimated on all the model's packings (its own and the held-out
+        // ones: twice the dof of its own two seeds, which were close by chance in that null
+        // set).
+        if ranking.iter().any(|c| c.supported) {
+            if let Some(h) = model.on_held_out_packings() {
+                let before = runs_made();
+                let mut held_points = points.clone();
+                let no = model.observables().len();
+                if let Some(var) = h.pooled.prediction_variance(&base.theta[..nm])? {
+                    let scale = h.pooled_count as f64 / h.held_count as f64;
+                    let m = rows_of(&points);
+                    for ((p, s0), m) in held_points.iter_mut().zip(&measured_sigma).zip(&m) {
+                        let v = var[p.row() * no + p.out()] * scale * m;
+                        p.sigma = if v.is_finite() && v > 0.0 {
+                            (s0 * s0 + v).sqrt()
+                        } else {
+                            *s0
+                        };
+                    }
+                }
+                let hb_cache = BaseCache::new();
+                let hb = Ctx {
+                    model: h.held.as_ref(),
+                    vars: &vars,
+                    cache: &hb_cache,
+                    points: &held_points,
+                    rels: &rels,
+                    lm,
+                };
+                let chi2_base = hb.chi2_at(&effects, &base.theta)?;
+                let mut base_runs = runs_made() - before;
+                let mut tested = Vec::new();
+                for (i, c) in ranking.iter_mut().enumerate().filter(|(_, c)| c.supported) {
+                    let before = runs_made();
+                    let cand = *tried.iter().find(|e| e.name == c.name).expect("tried");
+                    let theta: Vec<f64> = c.params.iter().map(|p| p.value).collect();
+                    let chi2 = if cand.is_dem() {
+                        let v = variant_of(&cand.name)
+                            .expect("a variant per DEM candidate")
+                            .on_held_out_packings()
+                            .expect("a variant of a simulation");
+                        let vc = BaseCache::new();
+                        Ctx {
+                            model: v.held.as_ref(),
+                            cache: &vc,
+                            ..hb
+                        }
+                        .chi2_at(&effects, &theta)?
+                    } else {
+                        let mut stack = effects.clone();
+                        stack.push(cand);
+                        hb.chi2_at(&stack, &theta)?
+                    };
+                    let phi = c.chi2_dof.max(1.0);
+                    let lrt = (chi2_base - chi2).max(0.0) / phi;
+                    let runs = runs_made() - before + std::mem::take(&mut base_runs);
+                    if let Some(r) = c.runs.as_mut() {
+                        *r += runs;
+                    }
+                    c.held_out = Some(HeldOut {
+                        packings: h.label.clone(),
+                        chi2_base,
+                        chi2,
+                        lrt,
+                        p: chi2_sf(lrt, c.k as f64),
+                        p_holm: f64::NAN,
+                        runs,
+                    });
+                    tested.push(i);
+                }
+                let ps: Vec<f64> = tested
+                    .iter()
+                    .map(|&i| ranking[i].held_out.as_ref().expect("tested").p)
+                    .collect();
+                for (&i, a) in tested.iter().zip(holm(&ps)) {
+                    let c = &mut ranking[i];
+                    c.held_out.as_mut().expect("tested").p_holm = a;
+                    c.supported = a < opts.alpha;
+                }
             }
         }
         let strategy = if linear && model.run_counts().is_some() {

@@ -4,7 +4,8 @@
 //! started from the baseline (one free strength factor, two seeds), ranks four DEM candidates
 //! (axial_strength, tension_shear_ratio, layer_strength, bond_stiffness). Prints the ranking,
 //! χ²/dof with and without the top candidate, the recovered parameter ± SE against the truth,
-//! the runs each step cost, and checks that a second identical validation makes no new run.
+//! the runs each step cost, the supported candidates' test on held-out packings (seeds 1001,
+//! 1002), and checks that a second identical validation makes no new run.
 //!
 //!     cargo bench --bench dem_workbench            # ~15 min on 2 cores
 //!
@@ -117,6 +118,8 @@ fn main() {
                 || l.trim_start().starts_with(|c: char| c.is_ascii_digit())
                 || l.starts_with("  -    (model")
                 || l.starts_with("missing effect")
+                || l.starts_with("no candidate effect")
+                || l.starts_with("  held out:")
         }) {
             println!("{l}");
         }
