@@ -1368,8 +1368,10 @@ fn a_candidate_that_fits_the_packings_scatter_is_not_confirmed_on_held_out_packi
     .unwrap();
     for (data_tilt, own, confirmed) in [(0.0, 0.15, false), (0.15, 0.0, true)] {
         let mut t = cutface::table::Table::new(["blade_angle_deg", "sample", "peak_force_n"]);
-        let mut k = 0;
-        for a in [10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 75.0] {
+        for (k, a) in [10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 75.0]
+            .into_iter()
+            .enumerate()
+        {
             for s in 0..3 {
                 // A fixed ±2 % pattern instead of random noise: the figures below by hand.
                 let noise = [0.02, -0.02, 0.0][(s + k) % 3];
@@ -1377,7 +1379,6 @@ fn a_candidate_that_fits_the_packings_scatter_is_not_confirmed_on_held_out_packi
                 t.rows
                     .push(vec![a.to_string(), format!("s{s}"), y.to_string()]);
             }
-            k += 1;
         }
         let model = Packings {
             params: vec![cutface::model::Param::free(
