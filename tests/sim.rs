@@ -866,3 +866,56 @@ fn an_unstable_step_stops_the_run_with_a_clear_message() {
     assert!(err.contains("numerical instability"), "{err}");
     assert!(dir.path().join("o/force.csv").is_file(), "outputs kept");
 }
+
+/// The Hertz–Mindlin contacts' limit at the reference overlap, by hand: δ = f·r, tangent
+/// stiffnesses 2E*√(rδ) and 8G*√(rδ) of the stiffest pair a particle can touch (tissue on the
+/// steel of the tools, material 3, even with no wall yet), six contacts on the lightest
+/// particle: dt = 2(√(1+ζ²) − ζ)/√(12 k / m). It scales as f^(-1/4), binds when it is the
+/// smallest, and is infinite for the linear law.
+#[test]
+fn the_hertz_contact_limit_is_the_stiffest_pair_at_the_reference_overlap() {
+    let m = Material::default();
+    let mut p = Particles::default();
+    p.push(1, Vec3::new(0.0, 0.0, 0.0), R, m.density_kg_m3, 0);
+    p.push(2, Vec3::new(4.0 * R, 0.0, 0.0), R, m.density_kg_m3, 0);
+    let sys = System::new(p, table(m, BondParams::default()), undamped(1e-7));
+    let (ts, tt) = (sys.materials.pair(0, 3), sys.materials.pair(0, 0));
+    assert!(ts.e_star > tt.e_star, "tissue on steel is the stiffer pair");
+    let f = 0.05;
+    let sqrt_rd = (R * f * R).sqrt();
+    let k = (2.0 * ts.e_star * sqrt_rd).max(8.0 * ts.g_star * sqrt_rd);
+    let mass = m.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
+    let hand = 2.0 / (12.0 * k / mass).sqrt();
+    let lim = sim::time_step_limits_at(&sys, f);
+    assert!(
+        (lim.hertz_contact_s / hand - 1.0).abs() < 1e-9,
+        "{} vs {hand}",
+        lim.hertz_contact_s
+    );
+    assert_eq!(lim.reference_overlap, f);
+    let deeper = sim::time_step_limits_at(&sys, 16.0 * f).hertz_contact_s;
+    assert!(
+        (deeper / lim.hertz_contact_s - 0.5).abs() < 1e-9,
+        "16× deeper: half the step"
+    );
+    // No bonds: the contact limit binds unless Rayleigh's is smaller.
+    assert_eq!(lim.limit_s(), lim.hertz_contact_s.min(lim.rayleigh_s));
+    let linear = System::new(
+        sys.particles.clone(),
+        table(m, BondParams::default()),
+        SimParams {
+            contact_law: sim::ContactLaw::Linear {
+                normal_stiffness_n_m: 1e3,
+                shear_stiffness_n_m: 4e2,
+            },
+            ..undamped(1e-7)
+        },
+    );
+    assert!(sim::time_step_limits(&linear).hertz_contact_s.is_infinite());
+    // Out of range in a scenario: one line naming the key.
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("s.toml");
+    std::fs::write(&file, "[simulation]\nreference_overlap = 0.9\n[shear]\n").unwrap();
+    let e = ScenarioFile::load(&file).unwrap_err().to_string();
+    assert!(e.contains("simulation.reference_overlap"), "{e}");
+}

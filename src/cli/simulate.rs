@@ -276,6 +276,7 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
         names::PARTICLES_DUMP,
         names::BONDS_DUMP
     );
+    overlap_warning(r.run.max_overlap, sf.scenario.simulation.reference_overlap);
     match r.run.status {
         RunStatus::Completed => Ok(ExitCode::SUCCESS),
         RunStatus::NonFinite(m) | RunStatus::Unstable(m) => {
@@ -414,6 +415,7 @@ fn cut_once(
         names::PARTICLES_DUMP,
         names::BONDS_DUMP
     );
+    overlap_warning(r.run.max_overlap, sf.scenario.simulation.reference_overlap);
     let failed_faces = o.scores.iter().filter(|s| s.outcome.is_err()).count();
     for s in o.scores.iter().filter_map(|s| s.outcome.as_ref().err()) {
         eprintln!("cutface: face not scored: {s}");
@@ -728,6 +730,17 @@ fn plan_run(a: &SimulateArgs, path: &Path) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::from(1)
     })
+}
+
+/// A warning when the contacts were pressed deeper than the time step was derived for.
+fn overlap_warning(max: f64, reference: f64) {
+    if max > reference {
+        eprintln!(
+            "cutface: warning: sphere overlaps reached {:.1} % of the smaller radius, above the {:.1} % the time step's Hertz contact limit assumes (`simulation.reference_overlap`): the contacts were stiffer than the step allows for (the energy guard stops a run that goes unstable)",
+            100.0 * max,
+            100.0 * reference
+        );
+    }
 }
 
 fn print_missing(rep: &sw::SweepReport) {

@@ -96,6 +96,10 @@ pub struct RunStats {
     pub particles_inside_tools: usize,
     /// The largest such count at any sample of the run.
     pub particles_inside_tools_max: usize,
+    /// The largest sphere–sphere overlap at any force sample (and the end), as a fraction of
+    /// the smaller radius. Above `time_step_limits.reference_overlap` the Hertz contacts were
+    /// stiffer than the time step was derived for (`overlap_above_reference` in the summary).
+    pub max_overlap: f64,
     /// Sphere–sphere pairs touching (overlap > 0) at the end.
     pub contacts_end: usize,
     /// Candidate pairs in the Verlet list at the end (within the skin; Yade's "virtual"
@@ -209,6 +213,20 @@ pub fn particles_inside_tools(sys: &System) -> usize {
                 .any(|(w, pose)| w.mesh.is_closed() && w.mesh.contains(pose.to_local(p.pos[i])))
         })
         .count()
+}
+
+/// The largest overlap of the listed sphere pairs now, as a fraction of the smaller radius.
+pub fn max_overlap(sys: &System) -> f64 {
+    let p = &sys.particles;
+    sys.pairs
+        .pairs
+        .iter()
+        .map(|&[a, b]| {
+            let (a, b) = (a as usize, b as usize);
+            let r = p.radius[a].min(p.radius[b]);
+            (p.radius[a] + p.radius[b] - (p.pos[b] - p.pos[a]).norm()) / r
+        })
+        .fold(0.0, f64::max)
 }
 
 /// The listed sphere pairs that overlap now.
@@ -342,6 +360,7 @@ pub fn drive<P: Protocol>(
     let (mut wall_work, mut last_sample_t) = (0.0, sys.time_s);
     let mut peak_force = 0.0f64;
     let mut inside_max = particles_inside_tools(sys);
+    let mut overlap_max = max_overlap(sys);
     while sys.steps < schedule.end_step {
         let every = schedule.sample_every;
         let next_sample = (sys.steps / every + 1) * every;
@@ -370,6 +389,7 @@ pub fn drive<P: Protocol>(
             }
             let wall_force = walls.iter().map(|r| r.force.norm()).fold(0.0, f64::max);
             inside_max = inside_max.max(particles_inside_tools(sys));
+            overlap_max = overlap_max.max(max_overlap(sys));
             let control = protocol.sample(sys, walls, &mut schedule);
             let force_n = protocol.measured_force_n().unwrap_or(wall_force);
             peak_force = peak_force.max(force_n);
@@ -414,6 +434,7 @@ pub fn drive<P: Protocol>(
         particles_lost: sys.lost.len(),
         particles_inside_tools: particles_inside_tools(sys),
         particles_inside_tools_max: inside_max.max(particles_inside_tools(sys)),
+        max_overlap: overlap_max.max(max_overlap(sys)),
         contacts_end: touching_pairs(sys),
         pair_list_end: sys.pairs.pairs.len(),
         wall_contacts_end: sys.wall_contacts.keys.len(),

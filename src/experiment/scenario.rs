@@ -15,7 +15,7 @@ use crate::sim::ContactLaw;
 use crate::sim::StalkSpec;
 use crate::sim::TriMesh;
 use crate::sim::Vec3;
-use crate::sim::{check_time_step, time_step_limits, TimeStepLimits};
+use crate::sim::{check_time_step, time_step_limits_at, TimeStepLimits};
 use crate::sim::{
     non_negative, positive, BondClass, BondClassEntry, BondParams, ContactPairParams, Material,
     MaterialEntry, MaterialTable,
@@ -47,6 +47,10 @@ pub struct SimulationConfig {
     pub dt_s: Option<f64>,
     /// Fraction of the stability limit used when `dt_s` is absent, 0 < f ≤ 1. Default 0.5.
     pub dt_safety: f64,
+    /// The overlap, as a fraction of the smallest particle radius, at which the Hertz–Mindlin
+    /// contacts' stiffness enters the stability limit (it grows as √δ under load), 0 < f ≤
+    /// 0.5. Default 0.05.
+    pub reference_overlap: f64,
     /// Contact law. Default `hertz_mindlin`.
     pub contact_law: ContactLawKind,
     /// Normal stiffness of the linear law, N/m. Default 1000.
@@ -74,6 +78,7 @@ impl Default for SimulationConfig {
             threads: 2,
             dt_s: None,
             dt_safety: 0.5,
+            reference_overlap: crate::sim::DEFAULT_REFERENCE_OVERLAP,
             contact_law: ContactLawKind::HertzMindlin,
             linear_normal_stiffness_n_m: 1000.0,
             linear_shear_stiffness_n_m: 400.0,
@@ -680,6 +685,15 @@ impl Scenario {
                 format!("must be in (0, 1], got {}", sim.dt_safety),
             ));
         }
+        if !(sim.reference_overlap > 0.0 && sim.reference_overlap <= 0.5) {
+            return Err(Error::param(
+                "simulation.reference_overlap",
+                format!(
+                    "must be in (0, 0.5] (a fraction of the smallest radius), got {}",
+                    sim.reference_overlap
+                ),
+            ));
+        }
         positive(
             "simulation.linear_normal_stiffness_n_m",
             sim.linear_normal_stiffness_n_m,
@@ -1152,9 +1166,9 @@ pub fn build_system(sc: &Scenario, base: &Path) -> Result<Built> {
         let mut probe = sys.clone();
         let f = probe.formation.take().expect("set above");
         probe.form_bonds(&f);
-        time_step_limits(&probe)
+        time_step_limits_at(&probe, sc.simulation.reference_overlap)
     } else {
-        time_step_limits(&sys)
+        time_step_limits_at(&sys, sc.simulation.reference_overlap)
     };
     let dt = match sc.simulation.dt_s {
         Some(dt) => dt,

@@ -363,6 +363,7 @@ pub fn write_results(dir: &Path, sc: &Scenario, prep: &Prepared, r: &RunResult) 
     let summary = serde_json::json!({
         "scenario": sc,
         "time_step_limits": prep.limits,
+        "overlap_above_reference": r.run.max_overlap > prep.limits.reference_overlap,
         "result": result,
     });
     let text = serde_json::to_string_pretty(&summary).map_err(|e| Error::Sim(e.to_string()))?;

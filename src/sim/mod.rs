@@ -43,6 +43,9 @@ pub use particles::{Layer, Particles};
 pub use stalk::{LayerSpec, Packing, Sphere, StalkSpec};
 pub use step::{NonFinite, StageTimers, Stepper};
 pub use system::{BondFormation, Energy, SimParams, System};
-pub use timestep::{check_time_step, time_step_limits, TimeStepLimits};
+pub use timestep::{
+    check_time_step, time_step_limits, time_step_limits_at, TimeStepLimits,
+    DEFAULT_REFERENCE_OVERLAP,
+};
 pub use vec3::{Mat3, Vec3};
 pub use wall::{Pose, Reaction, RigidMotion, Wall, WallContacts};

@@ -5,7 +5,11 @@
 //! Verlet is stable for ω·dt < 2 (ω·dt < 2(√(1+ζ²) − ζ) with damping ratio ζ); the highest
 //! frequency ω of the bond network is found by power iteration on its mass-normalised
 //! stiffness matrix (translation and rotation, the linearised parallel-bond law), with 2 %
-//! margin, times (1 + α) for Cundall local damping.
+//! margin, times (1 + α) for Cundall local damping. Contacts: the linear law's stiffness, or
+//! the Hertz–Mindlin law's at a reference overlap — its stiffness grows as √δ, so a step stable
+//! for the bonded network at rest can go unstable under load, when the contacts are pressed
+//! (the shear test at 0.8 of the bond limit did at 18 N) — six contacts on the lightest particle
+//! in either case.
 
 use serde::Serialize;
 
@@ -24,17 +28,39 @@ pub struct TimeStepLimits {
     pub bond_s: f64,
     /// Critical step of the linear contact law (infinite for Hertz–Mindlin).
     pub linear_contact_s: f64,
+    /// Critical step of the Hertz–Mindlin contacts at the reference overlap (infinite for the
+    /// linear law): normal stiffness 2E*√(R*δ) and tangential 8G*√(R*δ), with δ =
+    /// `reference_overlap` × the smallest radius, R* that radius (a sphere on a wall, the
+    /// stiffer case), the stiffest pair of materials that can touch.
+    pub hertz_contact_s: f64,
+    /// The overlap `hertz_contact_s` is taken at, as a fraction of the smallest radius.
+    pub reference_overlap: f64,
 }
+
+/// The default reference overlap of the Hertz–Mindlin contact limit (fraction of the smallest
+/// radius; `[simulation] reference_overlap`): 5 %, above the overlaps of the shipped tests at
+/// their peak forces, where DEM practice keeps overlaps around 1 %.
+pub const DEFAULT_REFERENCE_OVERLAP: f64 = 0.05;
 
 impl TimeStepLimits {
     /// The binding limit.
     pub fn limit_s(&self) -> f64 {
-        self.rayleigh_s.min(self.bond_s).min(self.linear_contact_s)
+        self.rayleigh_s
+            .min(self.bond_s)
+            .min(self.linear_contact_s)
+            .min(self.hertz_contact_s)
     }
 }
 
-/// Computes the limits of `sys` (bonds as they are now; call after forming them).
+/// Computes the limits of `sys` (bonds as they are now; call after forming them), the
+/// Hertz–Mindlin contacts at [`DEFAULT_REFERENCE_OVERLAP`].
 pub fn time_step_limits(sys: &System) -> TimeStepLimits {
+    time_step_limits_at(sys, DEFAULT_REFERENCE_OVERLAP)
+}
+
+/// As [`time_step_limits`], the Hertz–Mindlin contacts at `reference_overlap` × the smallest
+/// radius.
+pub fn time_step_limits_at(sys: &System, reference_overlap: f64) -> TimeStepLimits {
     let p = &sys.particles;
     let mut rayleigh = f64::INFINITY;
     for i in 0..p.len() {
@@ -86,10 +112,41 @@ pub fn time_step_limits(sys: &System) -> TimeStepLimits {
             2.0 * damp / ((1.0 + sys.params.local_damping) * 2.0 * 6.0 * k / mmin).sqrt()
         }
     };
+    let hertz_contact = match sys.params.contact_law {
+        ContactLaw::Linear { .. } => f64::INFINITY,
+        ContactLaw::HertzMindlin if p.is_empty() => f64::INFINITY,
+        ContactLaw::HertzMindlin => {
+            let rmin = p.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+            let mmin = p.mass.iter().cloned().fold(f64::INFINITY, f64::min);
+            // The pairs that can touch: a particle's material with any material (another
+            // particle's, or a wall's — the tools are added after the limits are taken).
+            let mut pm: Vec<u8> = p.material.clone();
+            pm.sort_unstable();
+            pm.dedup();
+            let n = sys.materials.materials.len() as u8;
+            let sqrt_rd = (rmin * reference_overlap * rmin).sqrt();
+            let mut k: f64 = 0.0;
+            for &a in &pm {
+                for b in 0..n {
+                    let c = sys.materials.pair(a, b);
+                    k = k
+                        .max(2.0 * c.e_star * sqrt_rd)
+                        .max(8.0 * c.g_star * sqrt_rd);
+                }
+            }
+            if k > 0.0 {
+                2.0 * damp / ((1.0 + sys.params.local_damping) * 2.0 * 6.0 * k / mmin).sqrt()
+            } else {
+                f64::INFINITY
+            }
+        }
+    };
     TimeStepLimits {
         rayleigh_s: rayleigh,
         bond_s: bond,
         linear_contact_s: linear_contact,
+        hertz_contact_s: hertz_contact,
+        reference_overlap,
     }
 }
 
@@ -106,11 +163,20 @@ pub fn check_time_step(dt_s: f64, limits: &TimeStepLimits) -> Result<()> {
         return Err(Error::param(
             "simulation.dt_s",
             format!(
-                "{dt_s:.3e} s is above the stability limit {lim:.3e} s (Rayleigh {:.3e} s, bonds {:.3e} s{}); use at most {lim:.3e} s",
+                "{dt_s:.3e} s is above the stability limit {lim:.3e} s (Rayleigh {:.3e} s, bonds {:.3e} s{}{}); use at most {lim:.3e} s",
                 limits.rayleigh_s,
                 limits.bond_s,
                 if limits.linear_contact_s.is_finite() {
                     format!(", linear contacts {:.3e} s", limits.linear_contact_s)
+                } else {
+                    String::new()
+                },
+                if limits.hertz_contact_s.is_finite() {
+                    format!(
+                        ", Hertz contacts at {} % overlap {:.3e} s",
+                        limits.reference_overlap * 100.0,
+                        limits.hertz_contact_s
+                    )
                 } else {
                     String::new()
                 }

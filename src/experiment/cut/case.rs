@@ -120,6 +120,7 @@ pub fn run_case<'a>(
         "name": name,
         "scenario": sc,
         "time_step_limits": prep.limits,
+        "overlap_above_reference": r.run.max_overlap > prep.limits.reference_overlap,
         "plan": {
             "tool": fx.kind,
             "tool_diameter_m": fx.tool_diameter_m,
