@@ -425,18 +425,242 @@ pub struct BondParticles<'a> {
     pub radius: &'a [f64],
 }
 
-/// Bonds per batch of [`update_bonds`]: the batch's scratch (a few kB) stays in L1.
-const BATCH: usize = 64;
+/// Bonds per batch of [`update_bonds`]: the batch's scratch (~15 kB) stays in L1.
+const BATCH: usize = 32;
+
+type Lanes = [f64; BATCH];
+
+/// One batch of bonds as a structure of arrays, one array per scalar, so that the update's
+/// arithmetic runs across bonds in SIMD lanes (2 doubles a register with SSE2, 4 with AVX).
+/// The kernel writes the updated state back into the state arrays.
+struct Batch {
+    /// Axis vector xⱼ − xᵢ.
+    d: [Lanes; 3],
+    v0: [Lanes; 3],
+    v1: [Lanes; 3],
+    w0: [Lanes; 3],
+    w1: [Lanes; 3],
+    r0: Lanes,
+    r1: Lanes,
+    axis: [Lanes; 3],
+    shear: [Lanes; 3],
+    bend: [Lanes; 3],
+    normal: Lanes,
+    twist: Lanes,
+    radius: Lanes,
+    inv_radius: Lanes,
+    weight: Lanes,
+    kn: Lanes,
+    ks: Lanes,
+    k_ratio: Lanes,
+    moments: Lanes,
+    sc: Lanes,
+    tc: Lanes,
+    s_ratio: Lanes,
+    damping: [Lanes; 4],
+    dist: Lanes,
+    ai: Lanes,
+    sig: Lanes,
+    tau: Lanes,
+    lim_n: Lanes,
+    lim_s: Lanes,
+    force: [Lanes; 3],
+    ti: [Lanes; 3],
+    tj: [Lanes; 3],
+}
+
+impl Batch {
+    fn new() -> Box<Batch> {
+        let z = [0.0; BATCH];
+        let z3 = [z; 3];
+        Box::new(Batch {
+            d: z3,
+            v0: z3,
+            v1: z3,
+            w0: z3,
+            w1: z3,
+            r0: z,
+            r1: z,
+            axis: z3,
+            shear: z3,
+            bend: z3,
+            normal: z,
+            twist: z,
+            radius: z,
+            inv_radius: z,
+            weight: z,
+            kn: z,
+            ks: z,
+            k_ratio: z,
+            moments: z,
+            sc: z,
+            tc: z,
+            s_ratio: z,
+            damping: [z; 4],
+            dist: z,
+            ai: z,
+            sig: z,
+            tau: z,
+            lim_n: z,
+            lim_s: z,
+            force: z3,
+            ti: z3,
+            tj: z3,
+        })
+    }
+}
+
+#[inline(always)]
+fn get(a: &[Lanes; 3], k: usize) -> Vec3 {
+    Vec3::new(a[0][k], a[1][k], a[2][k])
+}
+
+#[inline(always)]
+fn put(a: &mut [Lanes; 3], k: usize, v: Vec3) {
+    a[0][k] = v.x;
+    a[1][k] = v.y;
+    a[2][k] = v.z;
+}
+
+/// [`advance`] and [`finish`] for every lane of `b`, operation for operation (so bitwise
+/// equal), without the branches: every lane is computed and the caller keeps the lanes that
+/// are live and decides failure from `sig`, `tau`, `lim_n`, `lim_s`. No fused multiply-adds
+/// (none are enabled), so every instruction set gives the same bits.
+#[inline(always)]
+fn kernel<const STRESS: bool, const VISCOUS: bool>(b: &mut Batch, dt: f64) {
+    use std::f64::consts::PI;
+    for k in 0..BATCH {
+        let d = get(&b.d, k);
+        let dist = d.norm();
+        let n = d * (1.0 / dist);
+        let (w0, w1) = (get(&b.w0, k), get(&b.w1, k));
+        let theta = get(&b.axis, k).cross(n) + n * (0.5 * (w0 + w1).dot(n) * dt);
+        let rot = |v: Vec3| -> Vec3 {
+            let u = v + theta.cross(v);
+            u - n * u.dot(n)
+        };
+        let mut shear = rot(get(&b.shear, k));
+        let mut bend = rot(get(&b.bend, k));
+        let gap_half = 0.5 * (dist - b.r0[k] - b.r1[k]);
+        let (ai, aj) = (b.r0[k] + gap_half, b.r1[k] + gap_half);
+        let v_rel = get(&b.v1, k) - get(&b.v0, k) - (w1 * aj + w0 * ai).cross(n);
+        let vn = v_rel.dot(n);
+        let vt = v_rel - n * vn;
+        let w_rel = w1 - w0;
+        let wn = w_rel.dot(n);
+        let wb = w_rel - n * wn;
+        // bond_stiffness and bond_section.
+        let r = b.radius[k];
+        let r2 = r * r;
+        let a = PI * r2;
+        let ib = a * r2 / 4.0;
+        let jb = 2.0 * ib;
+        let m = b.moments[k];
+        let f = 1.0 + (b.k_ratio[k] - 1.0) * b.weight[k];
+        let (kn, ks) = (b.kn[k] * f, b.ks[k] * f);
+        let (kn_a, ks_a, ks_j, kn_i) = (kn * a, ks * a, m * ks * jb, m * kn * ib);
+        let normal = b.normal[k] + kn_a * vn * dt;
+        shear += vt * (ks_a * dt);
+        let twist = b.twist[k] + ks_j * wn * dt;
+        bend += wb * (kn_i * dt);
+        // finish.
+        let (fs, mb) = (shear.norm(), bend.norm());
+        let area = PI * r * r;
+        let (sig, tau) = if STRESS {
+            (
+                normal + 4.0 * mb * b.inv_radius[k],
+                fs + 2.0 * twist.abs() * b.inv_radius[k],
+            )
+        } else {
+            (normal, fs)
+        };
+        let fst = 1.0 + (b.s_ratio[k] - 1.0) * b.weight[k];
+        let mut force = n * normal + shear;
+        let mut moment = n * twist + bend;
+        if VISCOUS {
+            let (cn, cs, ct, cb) = (
+                b.damping[0][k],
+                b.damping[1][k],
+                b.damping[2][k],
+                b.damping[3][k],
+            );
+            force += n * (cn * vn) + vt * cs;
+            moment += n * (ct * wn) + wb * cb;
+        }
+        let nf = n.cross(force);
+        b.dist[k] = dist;
+        b.ai[k] = ai;
+        b.sig[k] = sig;
+        b.tau[k] = tau;
+        b.lim_n[k] = b.sc[k] * fst * area;
+        b.lim_s[k] = b.tc[k] * fst * area;
+        b.normal[k] = normal;
+        b.twist[k] = twist;
+        put(&mut b.axis, k, n);
+        put(&mut b.shear, k, shear);
+        put(&mut b.bend, k, bend);
+        put(&mut b.force, k, force);
+        put(&mut b.ti, k, nf * ai + moment);
+        put(&mut b.tj, k, nf * aj - moment);
+    }
+}
+
+#[inline(always)]
+fn kernel_dispatch(b: &mut Batch, dt: f64, criterion: BreakCriterion, viscous: bool) {
+    match (criterion, viscous) {
+        (BreakCriterion::Stress, true) => kernel::<true, true>(b, dt),
+        (BreakCriterion::Stress, false) => kernel::<true, false>(b, dt),
+        (BreakCriterion::Force, true) => kernel::<false, true>(b, dt),
+        (BreakCriterion::Force, false) => kernel::<false, false>(b, dt),
+    }
+}
+
+/// The kernel compiled for AVX (4 doubles a register); the same operations as the portable
+/// build, so the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn kernel_avx(b: &mut Batch, dt: f64, criterion: BreakCriterion, viscous: bool) {
+    kernel_dispatch(b, dt, criterion, viscous)
+}
+
+/// Which build of the kernel [`update_bonds`] runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Isa {
+    /// The portable build (SSE2 on x86-64).
+    Portable,
+    /// AVX, when the CPU has it.
+    #[cfg(target_arch = "x86_64")]
+    Avx,
+}
+
+impl Isa {
+    fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            return Isa::Avx;
+        }
+        Isa::Portable
+    }
+
+    fn run(self, b: &mut Batch, dt: f64, criterion: BreakCriterion, viscous: bool) {
+        match self {
+            Isa::Portable => kernel_dispatch(b, dt, criterion, viscous),
+            // SAFETY: `Avx` is only chosen when the CPU has AVX (`detect`).
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx => unsafe { kernel_avx(b, dt, criterion, viscous) },
+        }
+    }
+}
 
 /// [`bond_update`] for every bond of `links`/`states` (same order), calling
 /// `emit(k, out, state)` once per bond in ascending `k` with its state after the update (a
 /// broken bond gets the zero output).
 ///
-/// The same steps as [`bond_update`] (the same `advance` and `finish`, so results are bitwise
-/// equal; the test below holds it to that), but done in phases over batches of bonds: the
-/// square roots and the division — on one bond's critical path they are most of its latency —
-/// run as short independent loops the compiler vectorises, and the long middle of the update
-/// no longer waits on them, so the CPU overlaps neighbouring bonds.
+/// The same operations as [`bond_update`], so results are bitwise equal (the test below holds
+/// it to that), but over batches of bonds laid out as a structure of arrays: the bonds'
+/// particle data and state are gathered into the batch, the update runs across bonds in SIMD
+/// lanes (AVX when the CPU has it, detected at run time; the portable build otherwise — the
+/// same bits either way, as neither fuses multiply-adds), and the results are scattered back.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn update_bonds<F: FnMut(usize, &BondOutput, &BondState)>(
@@ -447,80 +671,109 @@ pub fn update_bonds<F: FnMut(usize, &BondOutput, &BondState)>(
     criterion: BreakCriterion,
     viscous: bool,
     dt: f64,
+    emit: F,
+) {
+    update_bonds_with(
+        Isa::detect(),
+        p,
+        links,
+        states,
+        params,
+        criterion,
+        viscous,
+        dt,
+        emit,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn update_bonds_with<F: FnMut(usize, &BondOutput, &BondState)>(
+    isa: Isa,
+    p: BondParticles<'_>,
+    links: &[BondLink],
+    states: &mut [BondState],
+    params: &[BondParams],
+    criterion: BreakCriterion,
+    viscous: bool,
+    dt: f64,
     mut emit: F,
 ) {
-    let mut d = [Vec3::ZERO; BATCH];
-    let mut d2 = [0.0f64; BATCH];
-    let mut dist = [0.0f64; BATCH];
-    let mut inv = [0.0f64; BATCH];
-    let mut kin = [Kin::default(); BATCH];
-    let mut fs = [0.0f64; BATCH];
-    let mut mb = [0.0f64; BATCH];
-    // live: intact with a usable axis; the others emit the zero output and keep their state.
-    let mut live = [false; BATCH];
+    let mut b = Batch::new();
     let mut start = 0;
     while start < links.len() {
         let m = BATCH.min(links.len() - start);
         let (ls, ss) = (&links[start..start + m], &mut states[start..start + m]);
-        // 1. The axis vector and its squared length.
+        // 1. Gather (lanes past `m` keep stale values; they are computed and ignored).
         for k in 0..m {
-            let l = &ls[k];
-            d[k] = p.pos[l.j as usize] - p.pos[l.i as usize];
-            d2[k] = d[k].norm2();
+            let (l, s) = (&ls[k], &ss[k]);
+            let (i, j) = (l.i as usize, l.j as usize);
+            let c = &params[l.class as usize];
+            put(&mut b.d, k, p.pos[j] - p.pos[i]);
+            put(&mut b.v0, k, p.vel[i]);
+            put(&mut b.v1, k, p.vel[j]);
+            put(&mut b.w0, k, p.omega[i]);
+            put(&mut b.w1, k, p.omega[j]);
+            b.r0[k] = p.radius[i];
+            b.r1[k] = p.radius[j];
+            put(&mut b.axis, k, s.axis);
+            put(&mut b.shear, k, s.shear_force);
+            put(&mut b.bend, k, s.bend_moment);
+            b.normal[k] = s.normal_force;
+            b.twist[k] = s.twist_moment;
+            b.radius[k] = l.radius;
+            b.inv_radius[k] = l.inv_radius;
+            b.weight[k] = l.axial_weight as f64;
+            b.kn[k] = c.normal_stiffness_n_m3;
+            b.ks[k] = c.shear_stiffness_n_m3;
+            b.k_ratio[k] = c.axial_stiffness_ratio;
+            b.moments[k] = if c.moments { 1.0 } else { 0.0 };
+            b.sc[k] = c.normal_strength_pa;
+            b.tc[k] = c.shear_strength_pa;
+            b.s_ratio[k] = c.axial_strength_ratio;
+            for q in 0..4 {
+                b.damping[q][k] = l.damping[q];
+            }
         }
-        // 2. Lengths and their inverses (vectorised).
-        for k in 0..m {
-            dist[k] = d2[k].sqrt();
-            inv[k] = 1.0 / dist[k];
-        }
-        // 3. The middle of the update; the squared norms for step 4.
+        // 2. The update, across bonds.
+        isa.run(&mut b, dt, criterion, viscous);
+        // 3. Scatter: the live bonds' new state, failure, the outputs.
         for k in 0..m {
             let s = &mut ss[k];
-            live[k] = s.intact && has_axis(dist[k]);
-            if !live[k] {
-                continue;
-            }
-            let l = &ls[k];
-            let (a, b) = (l.i as usize, l.j as usize);
-            kin[k] = advance(
-                d[k],
-                dist[k],
-                inv[k],
-                [p.vel[a], p.vel[b]],
-                [p.omega[a], p.omega[b]],
-                [p.radius[a], p.radius[b]],
-                l,
-                &params[l.class as usize],
-                dt,
-                s,
-            );
-            fs[k] = s.shear_force.norm2();
-            mb[k] = s.bend_moment.norm2();
-        }
-        // 4. The norms (vectorised).
-        for k in 0..m {
-            fs[k] = fs[k].sqrt();
-            mb[k] = mb[k].sqrt();
-        }
-        // 5. Failure, forces and torques.
-        for k in 0..m {
-            let out = if live[k] {
-                let l = &ls[k];
-                finish(
-                    p.pos[l.i as usize],
-                    &kin[k],
-                    fs[k],
-                    mb[k],
-                    l,
-                    &params[l.class as usize],
-                    criterion,
-                    viscous,
-                    &mut ss[k],
-                )
+            let out = if s.intact && has_axis(b.dist[k]) {
+                s.axis = get(&b.axis, k);
+                s.shear_force = get(&b.shear, k);
+                s.bend_moment = get(&b.bend, k);
+                s.normal_force = b.normal[k];
+                s.twist_moment = b.twist[k];
+                let (sig_a, tau_a, lim_n, lim_s) = (b.sig[k], b.tau[k], b.lim_n[k], b.lim_s[k]);
+                if sig_a >= lim_n || tau_a >= lim_s {
+                    let l = &ls[k];
+                    let area = std::f64::consts::PI * l.radius * l.radius;
+                    let mode = if sig_a / lim_n >= tau_a / lim_s {
+                        BreakMode::Tensile
+                    } else {
+                        BreakMode::Shear
+                    };
+                    s.intact = false;
+                    BondOutput {
+                        broke: Some((mode, sig_a / area, tau_a / area)),
+                        centre: p.pos[l.i as usize] + s.axis * b.ai[k],
+                        ..BondOutput::default()
+                    }
+                } else {
+                    BondOutput {
+                        force: get(&b.force, k),
+                        torque_i: get(&b.ti, k),
+                        torque_j: get(&b.tj, k),
+                        broke: None,
+                        centre: Vec3::ZERO,
+                    }
+                }
             } else {
                 BondOutput::default()
             };
-            emit(start + k, &out, &ss[k]);
+            emit(start + k, &out, s);
         }
         start += m;
     }
@@ -615,7 +868,13 @@ mod tests {
                 for l in &links {
                     a.push(*l, axis0(l.i, l.j, &pos));
                 }
-                let mut b = a.clone();
+                // One copy of the bonds per build of the kernel (portable, and AVX where
+                // the CPU has it): each must match the reference bit for bit.
+                let mut isas = vec![Isa::Portable];
+                if Isa::detect() != Isa::Portable {
+                    isas.push(Isa::detect());
+                }
+                let mut bs = vec![a.clone(); isas.len()];
                 let mut broke = 0;
                 for _ in 0..40 {
                     let vel: Vec<Vec3> = (0..n)
@@ -647,52 +906,57 @@ mod tests {
                             s,
                         ));
                     }
-                    let mut got = Vec::new();
-                    let bp = BondParticles {
-                        pos: &pos,
-                        vel: &vel,
-                        omega: &omega,
-                        radius: &radius,
-                    };
-                    update_bonds(
-                        bp,
-                        &links,
-                        &mut b.state,
-                        &params,
-                        criterion,
-                        viscous,
-                        1e-6,
-                        |k, o, _| {
-                            assert_eq!(k, got.len());
-                            got.push(*o);
-                        },
-                    );
                     broke += want.iter().filter(|o| o.broke.is_some()).count();
-                    // Bitwise: compare through the bits, so NaN = NaN and -0 ≠ +0.
-                    let bits = |o: &BondOutput| {
-                        let v = [o.force, o.torque_i, o.torque_j, o.centre];
-                        (
-                            v.map(|x| x.to_array().map(f64::to_bits)),
-                            o.broke.map(|(m, s, t)| (m, s.to_bits(), t.to_bits())),
-                        )
-                    };
-                    assert_eq!(
-                        got.iter().map(bits).collect::<Vec<_>>(),
-                        want.iter().map(bits).collect::<Vec<_>>()
-                    );
-                    let sb = |s: &BondState| {
-                        (
-                            s.normal_force.to_bits(),
-                            s.twist_moment.to_bits(),
-                            [s.shear_force, s.bend_moment, s.axis]
-                                .map(|x| x.to_array().map(f64::to_bits)),
-                            s.intact,
-                        )
-                    };
-                    assert_eq!(
-                        a.state.iter().map(sb).collect::<Vec<_>>(),
-                        b.state.iter().map(sb).collect::<Vec<_>>()
-                    );
+                    for (isa, b) in isas.iter().zip(bs.iter_mut()) {
+                        let mut got = Vec::new();
+                        let bp = BondParticles {
+                            pos: &pos,
+                            vel: &vel,
+                            omega: &omega,
+                            radius: &radius,
+                        };
+                        update_bonds_with(
+                            *isa,
+                            bp,
+                            &links,
+                            &mut b.state,
+                            &params,
+                            criterion,
+                            viscous,
+                            1e-6,
+                            |k, o, _| {
+                                assert_eq!(k, got.len());
+                                got.push(*o);
+                            },
+                        );
+                        // Bitwise: compare through the bits, so NaN = NaN and -0 ≠ +0.
+                        let bits = |o: &BondOutput| {
+                            let v = [o.force, o.torque_i, o.torque_j, o.centre];
+                            (
+                                v.map(|x| x.to_array().map(f64::to_bits)),
+                                o.broke.map(|(m, s, t)| (m, s.to_bits(), t.to_bits())),
+                            )
+                        };
+                        assert_eq!(
+                            got.iter().map(bits).collect::<Vec<_>>(),
+                            want.iter().map(bits).collect::<Vec<_>>(),
+                            "{isa:?}"
+                        );
+                        let sb = |s: &BondState| {
+                            (
+                                s.normal_force.to_bits(),
+                                s.twist_moment.to_bits(),
+                                [s.shear_force, s.bend_moment, s.axis]
+                                    .map(|x| x.to_array().map(f64::to_bits)),
+                                s.intact,
+                            )
+                        };
+                        assert_eq!(
+                            a.state.iter().map(sb).collect::<Vec<_>>(),
+                            b.state.iter().map(sb).collect::<Vec<_>>(),
+                            "{isa:?}"
+                        );
+                    }
                     for (x, v) in pos.iter_mut().zip(&vel) {
                         *x += *v * 1e-6;
                     }
