@@ -21,7 +21,7 @@ use super::particles::Particles;
 use super::system::SimParams;
 use super::system::System;
 use super::vec3::Vec3;
-use super::wall::{Pose, WallKey};
+use super::wall::{Pose, Wall, WallContacts, WallKey};
 use crate::error::{Error, Result};
 
 /// Pairs or bonds per parallel task: small enough that two threads share the ~17k bonds of
@@ -130,13 +130,7 @@ pub struct Stepper {
     bond_csr: Vec<u32>,
     bond_csr_len: usize,
     bond_breaks: Vec<Vec<BrokenBond>>,
-    wall_chunks: Vec<Vec<WallOut>>,
-    wall_out: Vec<WallOut>,
-    wall_start: Vec<u32>,
-    poses: Vec<Pose>,
-    wall_cand: Vec<Vec<(u32, u32, u32)>>,
-    wall_reach: Vec<f64>,
-    wall_built_t: f64,
+    tools: ToolScratch,
     force_new: Vec<Vec3>,
     torque_new: Vec<Vec3>,
     vel_new: Vec<Vec3>,
@@ -168,13 +162,7 @@ impl Stepper {
             bond_csr: Vec::new(),
             bond_csr_len: usize::MAX,
             bond_breaks: Vec::new(),
-            wall_chunks: Vec::new(),
-            wall_out: Vec::new(),
-            wall_start: Vec::new(),
-            poses: Vec::new(),
-            wall_cand: Vec::new(),
-            wall_reach: Vec::new(),
-            wall_built_t: 0.0,
+            tools: ToolScratch::default(),
             force_new: Vec::new(),
             torque_new: Vec::new(),
             vel_new: Vec::new(),
@@ -270,16 +258,14 @@ impl Stepper {
 
         // 2. Contacts: every listed pair on its own; pairs not touching reset their history.
         // 3. Bonds: incremental update, failure check, log of failures in bond order.
-        // The two are independent (disjoint outputs), so they run side by side.
-        let (tc, tb) = self.contacts_and_bonds(sys, dt);
+        // 4. Tools: sphere–mesh contacts at the walls' poses at t+dt, and their reactions.
+        // The three are independent (disjoint outputs), so they run side by side, in one
+        // parallel region: a step has one barrier fewer to wait at.
+        let (tc, tb, tt) = self.forces(sys, dt, pairs_rebuilt);
         self.timers.contacts += tc;
         self.timers.bonds += tb;
-        let t4 = Instant::now();
-
-        // 4. Tools: sphere–mesh contacts at the walls' poses at t+dt, and their reactions.
-        self.tools(sys, dt, pairs_rebuilt);
+        self.timers.tools += tt;
         let t5 = Instant::now();
-        self.timers.tools += t5 - t4;
 
         // 5. Integrate: per-particle sums in a fixed order, body force, local damping, the
         //    finiteness check, then the second half-kick v(t+dt) = v(t+½dt) + a(t+dt)·½dt.
@@ -289,8 +275,13 @@ impl Stepper {
         r
     }
 
-    /// Contacts and bonds side by side; returns the time each took.
-    fn contacts_and_bonds(&mut self, sys: &mut System, dt: f64) -> (Duration, Duration) {
+    /// Contacts, bonds and tools side by side; returns the time each took.
+    fn forces(
+        &mut self,
+        sys: &mut System,
+        dt: f64,
+        pairs_rebuilt: bool,
+    ) -> (Duration, Duration, Duration) {
         let np = sys.pairs.pairs.len();
         self.pair_out.resize(np, Out3::default());
         self.pair_active.resize(np, false);
@@ -307,35 +298,78 @@ impl Stepper {
         let (links, states) = (&sys.bonds.links, &mut sys.bonds.state);
         let (pair_out, pair_active) = (&mut self.pair_out, &mut self.pair_active);
         let (bond_out, bond_breaks) = (&mut self.bond_out, &mut self.bond_breaks);
-        let (tc, tb) = rayon::join(
+        let tool_sys = ToolSys {
+            particles: p,
+            walls: &mut sys.walls,
+            wall_contacts: &mut sys.wall_contacts,
+            params: &params,
+            materials: mats,
+            time_s: time,
+        };
+        let tools = &mut self.tools;
+        let ((tc, tb), tt) = rayon::join(
             || {
-                let t = Instant::now();
-                contacts(p, mats, &params, dt, pairs, xi, roll, pair_out, pair_active);
-                t.elapsed()
+                rayon::join(
+                    || {
+                        let t = Instant::now();
+                        contacts(p, mats, &params, dt, pairs, xi, roll, pair_out, pair_active);
+                        t.elapsed()
+                    },
+                    || {
+                        let t = Instant::now();
+                        bonds(
+                            p,
+                            mats,
+                            &params,
+                            dt,
+                            time,
+                            links,
+                            states,
+                            bond_out,
+                            bond_breaks,
+                        );
+                        t.elapsed()
+                    },
+                )
             },
             || {
                 let t = Instant::now();
-                bonds(
-                    p,
-                    mats,
-                    &params,
-                    dt,
-                    time,
-                    links,
-                    states,
-                    bond_out,
-                    bond_breaks,
-                );
+                tools.run(tool_sys, dt, pairs_rebuilt);
                 t.elapsed()
             },
         );
         for b in &self.bond_breaks {
             sys.broken.extend_from_slice(b);
         }
-        (tc, tb)
+        (tc, tb, tt)
     }
+}
 
-    fn tools(&mut self, sys: &mut System, dt: f64, pairs_rebuilt: bool) {
+/// What the tool stage reads and writes of the [`System`].
+struct ToolSys<'a> {
+    particles: &'a Particles,
+    walls: &'a mut Vec<Wall>,
+    wall_contacts: &'a mut WallContacts,
+    params: &'a SimParams,
+    materials: &'a MaterialTable,
+    time_s: f64,
+}
+
+/// The tool stage's scratch: wall Verlet lists, poses, per-chunk outputs and their
+/// per-particle index for the force sums.
+#[derive(Default)]
+struct ToolScratch {
+    wall_chunks: Vec<Vec<WallOut>>,
+    wall_out: Vec<WallOut>,
+    wall_start: Vec<u32>,
+    poses: Vec<Pose>,
+    wall_cand: Vec<Vec<(u32, u32, u32)>>,
+    wall_reach: Vec<f64>,
+    wall_built_t: f64,
+}
+
+impl ToolScratch {
+    fn run(&mut self, mut sys: ToolSys<'_>, dt: f64, pairs_rebuilt: bool) {
         let n = sys.particles.len();
         self.wall_out.clear();
         self.wall_start.clear();
@@ -530,7 +564,9 @@ impl Stepper {
             w.reaction_steps += 1;
         }
     }
+}
 
+impl Stepper {
     fn integrate(&mut self, sys: &mut System, dt: f64) -> std::result::Result<(), NonFinite> {
         let n = sys.particles.len();
         self.force_new.resize(n, Vec3::ZERO);
@@ -547,11 +583,11 @@ impl Stepper {
             &self.pair_out,
             &self.pair_active,
             &self.bond_out,
-            &self.wall_out,
+            &self.tools.wall_out,
         );
         let (ps, pc) = (&self.nb.csr_start, &self.nb.csr);
         let (bs, bc) = (&self.bond_start, &self.bond_csr);
-        let ws = &self.wall_start;
+        let ws = &self.tools.wall_start;
         let p = &mut sys.particles;
         let (pos, vel, omega, ext, mass, inertia, fixed) = (
             &p.pos,
