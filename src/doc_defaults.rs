@@ -81,6 +81,12 @@ fn documented_defaults_match_default() {
     check(material, "BondParams", &sim::BondParams::default(), 6);
     let system = include_str!("sim/system.rs");
     check(system, "BondFormation", &sim::BondFormation::default(), 3);
+    check(
+        include_str!("sim/stalk.rs"),
+        "BandSpec",
+        &sim::BandSpec::default(),
+        2,
+    );
     let scenario = include_str!("experiment/scenario.rs");
     check(
         scenario,

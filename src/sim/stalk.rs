@@ -5,6 +5,12 @@
 //!
 //! Defaults are the source study's stalk: 5.5 mm × 26 mm, EL1/EL2 of 0.5 mm spheres (about
 //! 2,700 together), IP of 0.45 mm spheres (about 1,800).
+//!
+//! A **multi-resolution stalk** ([`BandSpec`], `[stalk.band]`) replaces the spheres of every
+//! layer in a slab across the axis (the band around the cutting plane) by fine spheres of one
+//! diameter, packed the same way (rings or seeded random) at the layer's own solid fraction,
+//! so the band has the layer's density; the rest keeps the study's sizes. How the bonds across
+//! the size interface stay consistent is the scenario's business (`docs/dem.md`).
 
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
@@ -40,6 +46,31 @@ pub struct LayerSpec {
     pub count: usize,
 }
 
+/// `[stalk.band]`: a band of fine spheres across the stalk (a multi-resolution stalk).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BandSpec {
+    /// Axial position of the band's mid-plane, m; default the test's cutting plane (the
+    /// scenario resolves it: the cut's blade slab, the shear blade, the bending blade), or the
+    /// stalk's middle.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub center_z_m: Option<f64>,
+    /// Half the band's length along the axis, m. Default 1.0e-3.
+    pub half_width_m: f64,
+    /// Diameter of the fine spheres, in every layer, m. Default 0.1e-3.
+    pub sphere_diameter_m: f64,
+}
+
+impl Default for BandSpec {
+    fn default() -> Self {
+        BandSpec {
+            center_z_m: None,
+            half_width_m: 1.0e-3,
+            sphere_diameter_m: 0.1e-3,
+        }
+    }
+}
+
 /// The stalk's geometry.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -60,6 +91,9 @@ pub struct StalkSpec {
     pub el2: LayerSpec,
     /// Parenchyma. Default 0.45 mm spheres, 1,800 spheres.
     pub ip: LayerSpec,
+    /// A band of fine spheres across the stalk. Default none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub band: Option<BandSpec>,
 }
 
 impl Default for StalkSpec {
@@ -81,6 +115,7 @@ impl Default for StalkSpec {
                 thickness_m: 0.0,
                 count: 1800,
             },
+            band: None,
         }
     }
 }
@@ -94,6 +129,8 @@ pub struct Sphere {
     pub radius: f64,
     /// Layer.
     pub layer: Layer,
+    /// One of the band's fine spheres.
+    pub fine: bool,
 }
 
 impl StalkSpec {
@@ -139,7 +176,7 @@ impl StalkSpec {
                 return Err(Error::param(format!("{k}.count"), "must be at least 1"));
             }
         }
-        Ok(())
+        self.validate_band()
     }
 
     /// Generates the spheres (outer layer first, then by plane and ring).
@@ -151,33 +188,86 @@ impl StalkSpec {
         }
     }
 
+    /// The band's axial extent (lower, upper z), m, if the stalk has one; an unresolved
+    /// centre is the stalk's middle.
+    pub fn band_z_m(&self) -> Option<(f64, f64)> {
+        self.band.map(|b| {
+            let c = b.center_z_m.unwrap_or(0.5 * self.length_m);
+            (c - b.half_width_m, c + b.half_width_m)
+        })
+    }
+
+    fn validate_band(&self) -> Result<()> {
+        let Some(b) = self.band else { return Ok(()) };
+        positive("stalk.band.half_width_m", b.half_width_m)?;
+        positive("stalk.band.sphere_diameter_m", b.sphere_diameter_m)?;
+        if let Some(c) = b.center_z_m {
+            if !c.is_finite() {
+                return Err(Error::param("stalk.band.center_z_m", "must be finite"));
+            }
+        }
+        let smallest = [self.el1, self.el2, self.ip]
+            .iter()
+            .map(|l| l.sphere_diameter_m)
+            .fold(f64::INFINITY, f64::min);
+        if b.sphere_diameter_m > smallest * (1.0 + 1e-9) {
+            return Err(Error::param(
+                "stalk.band.sphere_diameter_m",
+                format!(
+                    "{:.3e} m is coarser than the layers' spheres (smallest {smallest:.3e} m): the band is the fine part",
+                    b.sphere_diameter_m
+                ),
+            ));
+        }
+        if 2.0 * b.half_width_m < b.sphere_diameter_m {
+            return Err(Error::param(
+                "stalk.band.half_width_m",
+                "the band must be at least one fine sphere long (2 × half_width_m ≥ sphere_diameter_m)",
+            ));
+        }
+        if self.packing == Packing::Rings {
+            // Rings one fine diameter apart fill an epidermal layer only when it is a whole
+            // number of them thick; otherwise a gap wider than the bond reach is left at the
+            // layer's inner side and the layers come apart (measured: 0.18 mm in 0.5 mm).
+            for (layer, l) in [(Layer::El1, self.el1), (Layer::El2, self.el2)] {
+                let k = (l.thickness_m / b.sphere_diameter_m).round().max(1.0);
+                if (l.thickness_m - k * b.sphere_diameter_m).abs() > 0.02 * b.sphere_diameter_m {
+                    return Err(Error::param(
+                        "stalk.band.sphere_diameter_m",
+                        format!(
+                            "rings of {:.3e} m spheres do not fill the {:.3e} m thick {} layer: use a whole fraction of it ({:.4e} or {:.4e} m)",
+                            b.sphere_diameter_m,
+                            l.thickness_m,
+                            layer.key(),
+                            l.thickness_m / k,
+                            l.thickness_m / (k + 1.0)
+                        ),
+                    ));
+                }
+            }
+        }
+        let (lo, hi) = self.band_z_m().expect("has a band");
+        if lo < -1e-12 || hi > self.length_m + 1e-12 {
+            return Err(Error::param(
+                "stalk.band.center_z_m",
+                format!(
+                    "the band z {lo:.4e} … {hi:.4e} m must lie inside the stalk (0 … {:.4e} m)",
+                    self.length_m
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     fn rings(&self) -> Result<Vec<Sphere>> {
         let mut out = Vec::new();
+        let band = self.band_z_m();
         for (layer, l, r_in, r_out) in self.shells() {
             let r = 0.5 * l.sphere_diameter_m;
-            // Ring radii from the outside in, one sphere diameter apart.
-            let mut rings = Vec::new();
-            let mut rho = r_out - r;
-            while rho >= r_in + r - 1e-12 {
-                rings.push(rho);
-                rho -= 2.0 * r;
-                if layer != Layer::Ip {
-                    break;
-                }
-            }
-            if layer == Layer::Ip && rho > -r && rings.last().is_none_or(|&last| last >= 3.0 * r) {
-                rings.push(0.0); // the axis
-            }
-            let capacity = |rho: f64| -> usize {
-                if rho < r {
-                    1
-                } else {
-                    (std::f64::consts::PI / (r / rho).min(1.0).asin()).floor() as usize
-                }
-            };
+            let rings = ring_radii(layer, r, r_in, r_out, false);
+            let cap: usize = rings.iter().map(|&x| capacity(r, x)).sum();
             let planes = ((self.length_m / (2.0 * r)).floor() as usize).max(1);
             let pitch = self.length_m / planes as f64;
-            let cap: usize = rings.iter().map(|&x| capacity(x)).sum();
             let per_plane = l.count as f64 / planes as f64;
             if per_plane > cap as f64 + 0.5 {
                 return Err(Error::param(
@@ -190,25 +280,39 @@ impl StalkSpec {
                     ),
                 ));
             }
-            let frac = (per_plane / cap as f64).min(1.0);
-            let counts: Vec<usize> = rings
-                .iter()
-                .map(|&x| ((frac * capacity(x) as f64).round() as usize).clamp(1, capacity(x)))
-                .collect();
+            let counts = ring_counts(r, &rings, per_plane / cap as f64);
+            // The band takes the planes it touches; its fine spheres fill the gap between the
+            // coarse planes left on either side.
+            let (mut gap_lo, mut gap_hi) = (0.0f64, self.length_m);
             for m in 0..planes {
                 let z = (m as f64 + 0.5) * pitch;
-                for (k, (&rho, &n)) in rings.iter().zip(&counts).enumerate() {
-                    let dth = 2.0 * std::f64::consts::PI / n as f64;
-                    // Stagger alternate planes; shift inner rings so they do not line up.
-                    let th0 = if m % 2 == 1 { 0.5 * dth } else { 0.0 } + 0.37 * k as f64;
-                    for q in 0..n {
-                        let th = th0 + q as f64 * dth;
-                        out.push(Sphere {
-                            pos: Vec3::new(rho * th.cos(), rho * th.sin(), z),
-                            radius: r,
-                            layer,
-                        });
+                if let Some((lo, hi)) = band {
+                    if z + r > lo && z - r < hi {
+                        continue;
                     }
+                    if z < 0.5 * (lo + hi) {
+                        gap_lo = gap_lo.max(z + r);
+                    } else {
+                        gap_hi = gap_hi.min(z - r);
+                    }
+                }
+                push_plane(&mut out, layer, r, &rings, &counts, m, z, false);
+            }
+            if let (Some(b), Some(_)) = (self.band, band) {
+                let rf = 0.5 * b.sphere_diameter_m;
+                let fine = ring_radii(layer, rf, r_in, r_out, true);
+                let cap_f: usize = fine.iter().map(|&x| capacity(rf, x)).sum();
+                // The layer's solid fraction, kept in the band (so is its density).
+                let n_c: usize = counts.iter().sum();
+                let shell = std::f64::consts::PI * (r_out * r_out - r_in * r_in);
+                let phi = n_c as f64 * sphere_volume(r) / (pitch * shell);
+                let planes_f = (((gap_hi - gap_lo) / (2.0 * rf)).floor() as usize).max(1);
+                let pitch_f = (gap_hi - gap_lo) / planes_f as f64;
+                let per_plane_f = phi * pitch_f * shell / sphere_volume(rf);
+                let counts_f = ring_counts(rf, &fine, (per_plane_f / cap_f as f64).min(1.0));
+                for m in 0..planes_f {
+                    let z = gap_lo + (m as f64 + 0.5) * pitch_f;
+                    push_plane(&mut out, layer, rf, &fine, &counts_f, m, z, true);
                 }
             }
         }
@@ -219,20 +323,69 @@ impl StalkSpec {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
         let mut out = Vec::new();
         let mut bounds = Vec::new();
+        let band = self.band_z_m();
         for (layer, l, r_in, r_out) in self.shells() {
             let r = 0.5 * l.sphere_diameter_m;
             let (lo, hi) = (if r_in > 0.0 { r_in + r } else { 0.0 }, r_out - r);
-            for _ in 0..l.count {
+            // The axial intervals the layer's coarse centres may take, and how many go there.
+            let (spans, count) = match band {
+                None => (vec![(r, self.length_m - r)], l.count),
+                Some((b0, b1)) => {
+                    let spans: Vec<(f64, f64)> = [(r, b0 - r), (b1 + r, self.length_m - r)]
+                        .into_iter()
+                        .filter(|(a, b)| b > a)
+                        .collect();
+                    let kept = 1.0 - (b1 - b0) / self.length_m;
+                    (spans, (l.count as f64 * kept).round() as usize)
+                }
+            };
+            let total: f64 = spans.iter().map(|(a, b)| b - a).sum();
+            for _ in 0..if spans.is_empty() { 0 } else { count } {
                 let u: f64 = rng.gen();
                 let rho = (lo * lo + u * (hi * hi - lo * lo)).sqrt();
                 let th = rng.gen::<f64>() * 2.0 * std::f64::consts::PI;
-                let z = r + rng.gen::<f64>() * (self.length_m - 2.0 * r);
+                let (z, span) = if band.is_none() {
+                    (r + rng.gen::<f64>() * (self.length_m - 2.0 * r), spans[0])
+                } else {
+                    let mut t = rng.gen::<f64>() * total;
+                    let mut pick = spans[spans.len() - 1];
+                    for &sp in &spans {
+                        if t <= sp.1 - sp.0 {
+                            pick = sp;
+                            break;
+                        }
+                        t -= sp.1 - sp.0;
+                    }
+                    ((pick.0 + t).min(pick.1), pick)
+                };
                 out.push(Sphere {
                     pos: Vec3::new(rho * th.cos(), rho * th.sin(), z),
                     radius: r,
                     layer,
+                    fine: false,
                 });
-                bounds.push((lo, hi, r, self.length_m - r));
+                bounds.push((lo, hi, span.0, span.1));
+            }
+            if let (Some(b), Some((b0, b1))) = (self.band, band) {
+                // The band at the layer's solid fraction: the same count per volume, in spheres
+                // of the fine size.
+                let rf = 0.5 * b.sphere_diameter_m;
+                let (flo, fhi) = (if r_in > 0.0 { r_in + rf } else { 0.0 }, r_out - rf);
+                let n = (l.count as f64 * (b1 - b0) / self.length_m * (r / rf).powi(3)).round()
+                    as usize;
+                for _ in 0..n {
+                    let u: f64 = rng.gen();
+                    let rho = (flo * flo + u * (fhi * fhi - flo * flo)).sqrt();
+                    let th = rng.gen::<f64>() * 2.0 * std::f64::consts::PI;
+                    let z = b0 + rf + rng.gen::<f64>() * (b1 - b0 - 2.0 * rf);
+                    out.push(Sphere {
+                        pos: Vec3::new(rho * th.cos(), rho * th.sin(), z),
+                        radius: rf,
+                        layer,
+                        fine: true,
+                    });
+                    bounds.push((flo, fhi, b0 + rf, b1 - rf));
+                }
             }
         }
         // Push overlapping pairs apart (half the overlap each), project back into the shells.
@@ -276,6 +429,75 @@ impl StalkSpec {
             s.pos = p;
         }
         Ok(out)
+    }
+}
+
+fn sphere_volume(r: f64) -> f64 {
+    4.0 / 3.0 * std::f64::consts::PI * r * r * r
+}
+
+/// Ring radii of a layer's shell from the outside in, one sphere diameter apart: one ring for
+/// an epidermal layer at the study's size, as many as fit when `all` (the band) and for IP,
+/// which also gets a sphere on the axis when there is room.
+fn ring_radii(layer: Layer, r: f64, r_in: f64, r_out: f64, all: bool) -> Vec<f64> {
+    let mut rings = Vec::new();
+    let mut rho = r_out - r;
+    while rho >= r_in + r - 1e-12 {
+        rings.push(rho);
+        rho -= 2.0 * r;
+        if layer != Layer::Ip && !all {
+            break;
+        }
+    }
+    if layer == Layer::Ip && rho > -r && rings.last().is_none_or(|&last| last >= 3.0 * r) {
+        rings.push(0.0); // the axis
+    }
+    rings
+}
+
+/// Spheres of radius `r` that fit on a ring of radius `rho`.
+fn capacity(r: f64, rho: f64) -> usize {
+    if rho < r {
+        1
+    } else {
+        (std::f64::consts::PI / (r / rho).min(1.0).asin()).floor() as usize
+    }
+}
+
+/// Spheres per ring at the fraction `frac` of each ring's capacity (at least one).
+fn ring_counts(r: f64, rings: &[f64], frac: f64) -> Vec<usize> {
+    let frac = frac.min(1.0);
+    rings
+        .iter()
+        .map(|&x| ((frac * capacity(r, x) as f64).round() as usize).clamp(1, capacity(r, x)))
+        .collect()
+}
+
+/// The spheres of plane `m` at height `z`.
+#[allow(clippy::too_many_arguments)]
+fn push_plane(
+    out: &mut Vec<Sphere>,
+    layer: Layer,
+    r: f64,
+    rings: &[f64],
+    counts: &[usize],
+    m: usize,
+    z: f64,
+    fine: bool,
+) {
+    for (k, (&rho, &n)) in rings.iter().zip(counts).enumerate() {
+        let dth = 2.0 * std::f64::consts::PI / n as f64;
+        // Stagger alternate planes; shift inner rings so they do not line up.
+        let th0 = if m % 2 == 1 { 0.5 * dth } else { 0.0 } + 0.37 * k as f64;
+        for q in 0..n {
+            let th = th0 + q as f64 * dth;
+            out.push(Sphere {
+                pos: Vec3::new(rho * th.cos(), rho * th.sin(), z),
+                radius: r,
+                layer,
+                fine,
+            });
+        }
     }
 }
 
@@ -325,5 +547,100 @@ mod tests {
         let pos: Vec<Vec3> = a.iter().map(|p| p.pos).collect();
         let rad: Vec<f64> = a.iter().map(|p| p.radius * 0.99).collect();
         assert!(pairs_within(&pos, &rad, 1.0, 0.0).is_empty());
+    }
+
+    /// The small stalk of the shear tests (3 mm × 4 mm) with a band of 0.25 mm spheres.
+    fn banded(packing: Packing) -> StalkSpec {
+        let d = StalkSpec::default();
+        StalkSpec {
+            diameter_m: 3e-3,
+            length_m: 4e-3,
+            packing,
+            el1: LayerSpec {
+                count: 120,
+                ..d.el1
+            },
+            el2: LayerSpec { count: 72, ..d.el2 },
+            ip: LayerSpec { count: 24, ..d.ip },
+            band: Some(BandSpec {
+                center_z_m: Some(2e-3),
+                half_width_m: 1e-3,
+                sphere_diameter_m: 0.25e-3,
+            }),
+            ..d
+        }
+    }
+
+    #[test]
+    fn a_band_replaces_each_layer_by_fine_spheres_at_its_solid_fraction() {
+        let spec = banded(Packing::Rings);
+        let s = spec.generate().unwrap();
+        let pos: Vec<Vec3> = s.iter().map(|p| p.pos).collect();
+        let rad: Vec<f64> = s.iter().map(|p| p.radius * (1.0 - 1e-9)).collect();
+        assert!(pairs_within(&pos, &rad, 1.0, 0.0).is_empty(), "overlaps");
+        let (lo, hi) = spec.band_z_m().unwrap();
+        for p in &s {
+            if p.fine {
+                assert_eq!(p.radius, 0.125e-3);
+                assert!(p.pos.z - p.radius >= lo - 1e-12 && p.pos.z + p.radius <= hi + 1e-12);
+            } else {
+                assert!(p.pos.z + p.radius <= lo + 1e-12 || p.pos.z - p.radius >= hi - 1e-12);
+            }
+        }
+        // Each layer's solid volume per length is the same inside the band and outside it
+        // (the band here takes exactly four of the eight coarse planes).
+        for layer in Layer::ALL {
+            let vol = |fine: bool| -> f64 {
+                s.iter()
+                    .filter(|p| p.layer == layer && p.fine == fine)
+                    .map(|p| sphere_volume(p.radius))
+                    .sum()
+            };
+            let (band, rest) = (vol(true) / (hi - lo), vol(false) / (4e-3 - (hi - lo)));
+            assert!(
+                (band / rest - 1.0).abs() < 0.2,
+                "{layer:?}: band {band:.3e} vs rest {rest:.3e} m³/m"
+            );
+        }
+        let fine = s.iter().filter(|p| p.fine).count();
+        assert!(fine > 500 && fine < 1000, "{fine} fine spheres");
+        // Without a band, nothing is fine and the stalk is the one it always was.
+        let plain = StalkSpec { band: None, ..spec }.generate().unwrap();
+        assert!(plain.iter().all(|p| !p.fine));
+        assert_eq!(plain.len(), 216);
+    }
+
+    #[test]
+    fn a_random_band_is_seeded_and_overlap_free() {
+        let mut spec = banded(Packing::Random);
+        spec.band = Some(BandSpec {
+            sphere_diameter_m: 0.1e-3,
+            ..spec.band.unwrap()
+        });
+        spec.length_m = 3e-3;
+        spec.band.as_mut().unwrap().center_z_m = Some(1.5e-3);
+        spec.band.as_mut().unwrap().half_width_m = 0.15e-3;
+        let a = spec.generate().unwrap();
+        assert_eq!(a, spec.generate().unwrap());
+        assert!(a.iter().any(|p| p.fine));
+        let pos: Vec<Vec3> = a.iter().map(|p| p.pos).collect();
+        let rad: Vec<f64> = a.iter().map(|p| p.radius * 0.99).collect();
+        assert!(pairs_within(&pos, &rad, 1.0, 0.0).is_empty());
+    }
+
+    #[test]
+    fn bad_band_values_are_refused_naming_the_key() {
+        let err = |f: &dyn Fn(&mut BandSpec)| {
+            let mut spec = banded(Packing::Rings);
+            f(spec.band.as_mut().unwrap());
+            spec.validate().unwrap_err().to_string()
+        };
+        assert!(err(&|b| b.sphere_diameter_m = 0.5e-3).contains("stalk.band.sphere_diameter_m"));
+        assert!(err(&|b| b.sphere_diameter_m = -1.0).contains("stalk.band.sphere_diameter_m"));
+        assert!(err(&|b| b.sphere_diameter_m = 0.18e-3).contains("do not fill"));
+        assert!(err(&|b| b.half_width_m = 0.0).contains("stalk.band.half_width_m"));
+        assert!(err(&|b| b.half_width_m = 0.05e-3).contains("stalk.band.half_width_m"));
+        assert!(err(&|b| b.center_z_m = Some(3.5e-3)).contains("stalk.band.center_z_m"));
+        assert!(err(&|b| b.center_z_m = Some(f64::NAN)).contains("stalk.band.center_z_m"));
     }
 }
