@@ -866,3 +866,129 @@ fn an_unstable_step_stops_the_run_with_a_clear_message() {
     assert!(err.contains("numerical instability"), "{err}");
     assert!(dir.path().join("o/force.csv").is_file(), "outputs kept");
 }
+
+/// The small shear stalk with and without its band of 0.25 mm spheres, stopped at `travel_m`
+/// (before the first failures): (peak force over the travel, particles).
+fn shear_band_force(band: bool, travel_m: f64) -> (f64, usize) {
+    let name = if band {
+        "shear_small_band.toml"
+    } else {
+        "shear_small.toml"
+    };
+    let mut sc = ScenarioFile::load(&scenarios().join(name))
+        .unwrap()
+        .scenario;
+    sc.shear.as_mut().unwrap().max_travel_m = Some(travel_m);
+    let mut prep = experiment::prepare(&sc, &scenarios()).unwrap();
+    let n = prep.system.particles.len();
+    let r = experiment::run(
+        &mut prep,
+        experiment::RunOptions {
+            threads: 2,
+            ..experiment::RunOptions::from_scenario(&sc)
+        },
+    )
+    .unwrap();
+    (r.peak_force_n, n)
+}
+
+/// Resolution consistency on a small stalk: a band of fine spheres across both shear planes
+/// (0.25 mm where the study's are 0.45–0.5 mm, bonds scaled by the band rule) leaves the shear
+/// box's force up to 0.4 mm of travel — the elastic rise, before the first bonds break —
+/// within 5 % of the stalk at the study's sizes. (The peak is not: docs/dem.md.)
+#[test]
+fn a_fine_band_keeps_the_stiffness_of_the_studys_sizes_in_the_shear_box() {
+    let (coarse, n0) = shear_band_force(false, 0.4e-3);
+    let (fine, n1) = shear_band_force(true, 0.4e-3);
+    assert!(
+        n1 > 4 * n0,
+        "the band has {n1} particles, the plain stalk {n0}"
+    );
+    assert!(
+        (fine / coarse - 1.0).abs() < 0.05,
+        "force at 0.4 mm: band {fine:.3} N vs study sizes {coarse:.3} N"
+    );
+}
+
+/// The band's bonds: strengths are the class's stresses; stiffness per area scales with
+/// 1/(r₁ + r₂) from the layers' sizes (fine–fine ×2, EL–fine ×0.5/0.375), so every bond's
+/// modulus k̄n·(r₁ + r₂) is the class's; the fine spheres are materials 4–6 (el1_fine, …).
+#[test]
+fn band_bonds_keep_the_strength_and_the_bond_modulus_of_their_class() {
+    let sf = ScenarioFile::load(&scenarios().join("shear_small_band.toml")).unwrap();
+    let built = experiment::build_system(&sf.scenario, &scenarios()).unwrap();
+    let sys = &built.system;
+    let names = sf.scenario.particle_material_names();
+    assert_eq!(names[3..], ["el1_fine", "el2_fine", "ip_fine"]);
+    let idx = |n: &str| sys.materials.index(n).unwrap();
+    let class =
+        |a: &str, b: &str| &sys.materials.bonds[sys.materials.bond_class(idx(a), idx(b)) as usize];
+    let base = class("el1", "el1");
+    for (a, b, factor) in [
+        ("el1_fine", "el1_fine", 2.0),
+        ("el1", "el1_fine", 0.5e-3 / 0.375e-3),
+        ("el2_fine", "ip_fine", (0.25e-3 + 0.225e-3) / 0.25e-3),
+    ] {
+        let c = class(a, b);
+        assert!(
+            (c.normal_stiffness_n_m3 / base.normal_stiffness_n_m3 - factor).abs() < 1e-12,
+            "{a}-{b}"
+        );
+        assert!(
+            (c.shear_stiffness_n_m3 / base.shear_stiffness_n_m3 - factor).abs() < 1e-12,
+            "{a}-{b}"
+        );
+        assert_eq!(c.normal_strength_pa, base.normal_strength_pa);
+        assert_eq!(c.shear_strength_pa, base.shear_strength_pa);
+    }
+    // Bonds form across the size interface.
+    let p = &sys.particles;
+    let fine = |i: u32| p.material[i as usize] >= 3;
+    let across = sys
+        .bonds
+        .links
+        .iter()
+        .filter(|l| fine(l.i) != fine(l.j))
+        .count();
+    assert!(across > 100, "{across} bonds across the interface");
+    // Across the interface a bond's radius is λ·2r₁r₂/(r₁ + r₂); elsewhere λ·min(r₁, r₂).
+    for l in &sys.bonds.links {
+        let (a, b) = (p.radius[l.i as usize], p.radius[l.j as usize]);
+        let want = if fine(l.i) != fine(l.j) {
+            2.0 * a * b / (a + b)
+        } else {
+            a.min(b)
+        };
+        assert!((l.radius - want).abs() < 1e-15, "bond {}-{}", l.i, l.j);
+    }
+    // A calibration's strength factor reaches the band's classes.
+    let mut sc = sf.scenario.clone();
+    for b in sc.bonds.params_mut() {
+        b.normal_strength_pa *= 2.0;
+    }
+    let t = sc.material_table().unwrap();
+    let k = t.bond_class(t.index("el1_fine").unwrap(), t.index("el1").unwrap());
+    assert_eq!(
+        t.bonds[k as usize].normal_strength_pa,
+        2.0 * base.normal_strength_pa
+    );
+}
+
+#[test]
+fn the_band_centre_defaults_to_the_tests_cutting_plane() {
+    let text = std::fs::read_to_string(scenarios().join("cut_small.toml")).unwrap()
+        + "\n[stalk.band]\nhalf_width_m = 0.5e-3\nsphere_diameter_m = 0.25e-3\n";
+    let sc = experiment::Scenario::parse(Path::new("cut_small_band.toml"), &text).unwrap();
+    // cut_small: the blade's lower face 2.5 mm above the root end, 1 mm thick.
+    let spec = sc.stalk_spec(&scenarios()).unwrap();
+    assert!((spec.band.unwrap().center_z_m.unwrap() - 3.0e-3).abs() < 1e-12);
+    let shear = ScenarioFile::load(&scenarios().join("shear_small_band.toml")).unwrap();
+    let spec = shear.scenario.stalk_spec(&scenarios()).unwrap();
+    assert!((spec.band.unwrap().center_z_m.unwrap() - 2.0e-3).abs() < 1e-12);
+    // A bad value is refused at parse time with the key.
+    let bad = text.replace("half_width_m = 0.5e-3", "half_width_m = -1.0");
+    let e = experiment::Scenario::parse(Path::new("bad.toml"), &bad)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("stalk.band.half_width_m"), "{e}");
+}

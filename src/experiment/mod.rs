@@ -32,7 +32,7 @@ pub use scenario::{
     build_system, tool_material, Axis, BendConfig, BondPairConfig, BondsConfig, Built, ClampConfig,
     ClampEnds, ClampRegion, ContactLawKind, ContactPairConfig, ContactsConfig, GeometryConfig,
     GeometryFormat, MaterialsConfig, OutputConfig, Scenario, ScenarioFile, ShearConfig,
-    SimulationConfig, WallConfig, WallShape, TOOL_MATERIAL_NAME,
+    SimulationConfig, WallConfig, WallShape, FINE_MATERIAL_NAMES, TOOL_MATERIAL_NAME,
 };
 pub use setup::{
     check_runnable, preflight, prepare, Estimate, Prepared, Test, MAX_STEPS_UNCONFIRMED,

@@ -135,6 +135,10 @@ pub struct MaterialsConfig {
 /// The name of the tools' body material in the [`MaterialTable`].
 pub const TOOL_MATERIAL_NAME: &str = "tool";
 
+/// The materials of a band's fine spheres (`[stalk.band]`), one per layer: the layer's own
+/// material (the same tissue), indexed after the `other` materials.
+pub const FINE_MATERIAL_NAMES: [&str; 3] = ["el1_fine", "el2_fine", "ip_fine"];
+
 impl Default for MaterialsConfig {
     fn default() -> Self {
         MaterialsConfig {
@@ -705,7 +709,9 @@ impl Scenario {
         self.materials.ip.validate("materials.ip")?;
         self.materials.tool.validate("materials.tool")?;
         for (name, m) in &self.materials.other {
-            if ["el1", "el2", "ip", TOOL_MATERIAL_NAME].contains(&name.as_str()) {
+            if ["el1", "el2", "ip", TOOL_MATERIAL_NAME].contains(&name.as_str())
+                || (self.has_band() && FINE_MATERIAL_NAMES.contains(&name.as_str()))
+            {
                 return Err(Error::param(
                     format!("materials.other.{name}"),
                     "the name is taken by a built-in material",
@@ -882,11 +888,45 @@ impl Scenario {
         Ok(())
     }
 
-    /// The particle materials' names in index order: `el1, el2, ip`, then `other` by name.
+    /// The particle materials' names in index order: `el1, el2, ip`, then `other` by name,
+    /// then — for a generated stalk with a band (`[stalk.band]`) — the band's fine spheres of
+    /// each layer, [`FINE_MATERIAL_NAMES`].
     pub fn particle_material_names(&self) -> Vec<String> {
         let mut v: Vec<String> = ["el1", "el2", "ip"].map(String::from).to_vec();
         v.extend(self.materials.other.keys().cloned());
+        if self.has_band() {
+            v.extend(FINE_MATERIAL_NAMES.map(String::from));
+        }
         v
+    }
+
+    /// Whether the particles are a generated stalk with a band of fine spheres.
+    pub fn has_band(&self) -> bool {
+        self.geometry.is_none() && self.stalk.band.is_some()
+    }
+
+    /// The stalk to generate: `[stalk]` with the band's centre resolved (`center_z_m` when
+    /// given, else the test's cutting plane measured from the root end z = 0: the middle of
+    /// the cut's blade slab, the shear blade's `blade_z_m`, the bending blade's `mid_z_m`, or
+    /// the stalk's middle). `base` is the folder an STL tool is read from.
+    pub fn stalk_spec(&self, base: &Path) -> Result<StalkSpec> {
+        let mut spec = self.stalk;
+        if let Some(b) = spec.band.as_mut() {
+            if b.center_z_m.is_none() {
+                let middle = 0.5 * spec.length_m;
+                b.center_z_m = Some(match (&self.tool, &self.shear, &self.bend) {
+                    (Some(t), _, _) => {
+                        let m = t.build(base)?;
+                        m.tip_clearance_m + 0.5 * (m.blade_z_m.0 + m.blade_z_m.1)
+                    }
+                    (None, Some(sh), _) => sh.blade_z_m.unwrap_or(middle),
+                    (None, None, Some(bd)) => bd.mid_z_m.unwrap_or(middle),
+                    _ => middle,
+                });
+            }
+            spec.validate()?;
+        }
+        Ok(spec)
     }
 
     /// The materials table: the particle materials ([`Self::particle_material_names`]), then
@@ -895,9 +935,16 @@ impl Scenario {
     pub fn material_table(&self) -> Result<MaterialTable> {
         let m = &self.materials;
         let names = self.particle_material_names();
+        // The band's fine spheres are the same tissue as their layer.
+        let fine: Vec<Material> = if self.has_band() {
+            vec![m.el1, m.el2, m.ip]
+        } else {
+            Vec::new()
+        };
         let mut entries: Vec<MaterialEntry> = [m.el1, m.el2, m.ip]
             .into_iter()
             .chain(m.other.values().copied())
+            .chain(fine)
             .zip(&names)
             .map(|(material, name)| MaterialEntry {
                 name: name.clone(),
@@ -911,7 +958,9 @@ impl Scenario {
             body: true,
         });
         let n = entries.len();
-        let epidermis = |k: usize| k < 2;
+        let fine0 = 3 + m.other.len();
+        let band = self.has_band();
+        let epidermis = |k: usize| k < 2 || (band && (fine0..fine0 + 2).contains(&k));
         let mut class_of = vec![0u32; n * n];
         for a in 0..n {
             for b in 0..n {
@@ -923,6 +972,7 @@ impl Scenario {
             }
         }
         let b = &self.bonds;
+        let mut named = std::collections::HashSet::new();
         let mut classes: Vec<BondClassEntry> = [BondClass::ElEl, BondClass::ElIp, BondClass::IpIp]
             .into_iter()
             .zip(b.params())
@@ -937,17 +987,26 @@ impl Scenario {
             let c = classes.len() as u32;
             class_of[i * n + j] = c;
             class_of[j * n + i] = c;
+            named.insert((i.min(j), i.max(j)));
             classes.push(BondClassEntry {
                 name: format!("{}_{}", p.materials[0], p.materials[1]),
                 params: p.params,
             });
         }
+        let interface = if band {
+            self.band_classes(fine0, n, &names, &named, &mut class_of, &mut classes)
+        } else {
+            Vec::new()
+        };
         if !b.moments {
             for c in classes.iter_mut() {
                 c.params.moments = false;
             }
         }
         let mut table = MaterialTable::with_classes(entries, classes, class_of)?;
+        for c in interface {
+            table.harmonic_radius[c as usize] = true;
+        }
         // Contact pairs, in order; `tissue` stands for every particle material.
         let group = |table: &MaterialTable, name: &str| -> Vec<u8> {
             if name == "tissue" {
@@ -964,6 +1023,56 @@ impl Scenario {
             }
         }
         Ok(table)
+    }
+
+    /// The bond classes of the band (PFC's deformability rule for parallel bonds, k̄n =
+    /// Ē/(R₁ + R₂); Potyondy & Cundall 2004): every pair of materials with a
+    /// fine one that no `[[bonds.pairs]]` entry names gets a class of its own — the class its
+    /// bonds would have between the layers at the study's sizes, with the same strengths
+    /// (stresses) and its stiffnesses per area times (R₁ + R₂)/(r₁ + r₂), R the layers'
+    /// sphere radii and r the bond's own, so every bond's modulus k̄n·(r₁ + r₂) is the
+    /// class's whatever the particle size. Returns the classes that join a fine and a coarse
+    /// material: their bonds take the harmonic radius (`MaterialTable::harmonic_radius`).
+    fn band_classes(
+        &self,
+        fine0: usize,
+        n: usize,
+        names: &[String],
+        named: &std::collections::HashSet<(usize, usize)>,
+        class_of: &mut [u32],
+        classes: &mut Vec<BondClassEntry>,
+    ) -> Vec<u32> {
+        let st = &self.stalk;
+        let mut interface = Vec::new();
+        let rf = 0.5 * st.band.expect("has a band").sphere_diameter_m;
+        let layer_r = [st.el1, st.el2, st.ip].map(|l| 0.5 * l.sphere_diameter_m);
+        let layer_of = |k: usize| if k >= fine0 { k - fine0 } else { k };
+        let radius = |k: usize| if k >= fine0 { rf } else { layer_r[k] };
+        let tissue: Vec<usize> = (0..3).chain(fine0..fine0 + 3).collect();
+        for (x, &a) in tissue.iter().enumerate() {
+            for &b in &tissue[x..] {
+                if b < fine0 || named.contains(&(a, b)) {
+                    continue;
+                }
+                let base = class_of[layer_of(a) * n + layer_of(b)] as usize;
+                let factor =
+                    (layer_r[layer_of(a)] + layer_r[layer_of(b)]) / (radius(a) + radius(b));
+                let mut params = classes[base].params;
+                params.normal_stiffness_n_m3 *= factor;
+                params.shear_stiffness_n_m3 *= factor;
+                let c = classes.len() as u32;
+                class_of[a * n + b] = c;
+                class_of[b * n + a] = c;
+                if a < fine0 {
+                    interface.push(c);
+                }
+                classes.push(BondClassEntry {
+                    name: format!("{}_{}", names[a], names[b]),
+                    params,
+                });
+            }
+        }
+        interface
     }
 
     /// The simulation parameters with time step `dt_s`.
@@ -1025,13 +1134,19 @@ pub fn build_system(sc: &Scenario, base: &Path) -> Result<Built> {
     let n_particle_materials = mats.body.iter().filter(|b| !**b).count();
     match &sc.geometry {
         None => {
-            for (k, s) in sc.stalk.generate()?.into_iter().enumerate() {
+            let fine0 = 3 + sc.materials.other.len();
+            for (k, s) in sc.stalk_spec(base)?.generate()?.into_iter().enumerate() {
+                let material = if s.fine {
+                    fine0 + s.layer as usize
+                } else {
+                    s.layer as usize
+                };
                 particles.push(
                     k as u64 + 1,
                     s.pos,
                     s.radius,
                     layer_density(s.layer),
-                    s.layer as u8,
+                    material as u8,
                 );
             }
         }

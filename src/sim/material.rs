@@ -338,6 +338,10 @@ pub struct MaterialTable {
     pub bonds: Vec<BondParams>,
     /// Class names.
     pub bond_names: Vec<String>,
+    /// Per class: bonds take the radius λ·2r₁r₂/(r₁ + r₂) (twice the pair's reduced radius)
+    /// instead of λ·min(r₁, r₂) — the rule for bonds across a size interface (a band of fine
+    /// spheres, `docs/dem.md`); the same for equal spheres. Default false for every class.
+    pub harmonic_radius: Vec<bool>,
     class_of: Vec<u32>,
     n: usize,
     pairs: Vec<PairConstants>,
@@ -471,6 +475,7 @@ impl MaterialTable {
             body: materials.iter().map(|m| m.body).collect(),
             materials: materials.into_iter().map(|m| m.material).collect(),
             bond_names: classes.iter().map(|c| c.name.clone()).collect(),
+            harmonic_radius: vec![false; classes.len()],
             bonds: classes.into_iter().map(|c| c.params).collect(),
             class_of,
             n,

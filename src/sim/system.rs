@@ -159,14 +159,20 @@ impl System {
         pairs.len()
     }
 
-    /// Adds one stress-free bond with radius λ·min(r₁, r₂); the class follows the materials,
+    /// Adds one stress-free bond with radius λ·min(r₁, r₂) (λ·2r₁r₂/(r₁ + r₂) for a class
+    /// marked `MaterialTable::harmonic_radius`); the class follows the materials,
     /// the direction weight cos²θ the axis now (θ its angle to the stalk axis +Z); its damping
     /// is fixed now (stiffnesses and strengths are looked up each step).
     pub fn add_bond(&mut self, a: ParticleId, b: ParticleId, radius_multiplier: f64) -> BondId {
         let p = &self.particles;
         let (ia, ib) = (a.idx(), b.idx());
         let class = self.materials.bond_class(p.material[ia], p.material[ib]);
-        let r = radius_multiplier * p.radius[ia].min(p.radius[ib]);
+        let (ra, rb) = (p.radius[ia], p.radius[ib]);
+        let r = if self.materials.harmonic_radius[class as usize] {
+            radius_multiplier * 2.0 * ra * rb / (ra + rb)
+        } else {
+            radius_multiplier * ra.min(rb)
+        };
         let d = p.pos[ib] - p.pos[ia];
         let n = d.norm();
         let axis = if n > 0.0 {
