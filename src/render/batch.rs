@@ -71,6 +71,9 @@ pub struct FaceResult {
     pub particles: usize,
     /// Loose particles found on the face.
     pub loose_particles: usize,
+    /// Diameter of the particles that make the face, µm ([`face::face_particle_size_um`]),
+    /// when rendered.
+    pub particle_size_um: Option<f64>,
     /// The rendered image (when rendering succeeded).
     pub image: Option<RgbImage>,
     /// The exact envelope and coverage (when rendering succeeded).
@@ -218,6 +221,7 @@ pub fn run_snapshots(
                             azimuth_deg: az,
                             particles: 0,
                             loose_particles: 0,
+                            particle_size_um: None,
                             image: None,
                             view: None,
                             score: Err(Error::Section(msg.clone())),
@@ -258,6 +262,7 @@ fn one_face(
         azimuth_deg: az,
         particles: piece.fragment.indices.len(),
         loose_particles: piece.fragment.loose,
+        particle_size_um: None,
         image: None,
         view: None,
         score: Err(Error::Section(String::new())),
@@ -273,6 +278,19 @@ fn one_face(
     let img = face::picture(&view.coverage, params.look, params.plate, seed);
     let dynimg = DynamicImage::ImageRgb8(img);
     r.score = section::score(&dynimg, &params.section, Some(vp.um_per_px));
+    r.particle_size_um = face::face_particle_size_um(&view);
+    if let (Ok(score), Some(d)) = (r.score.as_mut(), r.particle_size_um) {
+        // A face smoother than a flat cut through its particles measures the particles.
+        let (ra, floor) = (
+            score.roughness.ra_c_px * vp.um_per_px,
+            face::resolvable_ra_c_um(d),
+        );
+        if ra < floor {
+            score.qc.warnings.push(format!(
+                "Ra_c {ra:.1} µm below the {floor:.1} µm a flat cut through {d:.0} µm particles shows"
+            ));
+        }
+    }
     r.image = Some(match dynimg {
         DynamicImage::ImageRgb8(i) => i,
         other => other.to_rgb8(),

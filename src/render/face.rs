@@ -109,3 +109,54 @@ pub fn pieces(
 pub fn render_piece(p: &ParticleSnapshot, piece: &Piece, params: &ViewParams) -> Result<View> {
     view::render(p, &piece.fragment.indices, piece.axis, piece.end, params)
 }
+
+/// The diameter of the particles that make the face, µm: over the image columns, the median
+/// diameter of the disc whose top is the column's top (the owner of the exact envelope). Where
+/// a band of fine spheres carries the face it is their size; `None` for an empty view.
+pub fn face_particle_size_um(view: &View) -> Option<f64> {
+    let w = view.coverage.width() as usize;
+    let mut top = vec![(f64::INFINITY, 0.0f64); w];
+    for d in &view.discs {
+        let i0 = ((d.x - d.r - 0.5).ceil().max(0.0)) as usize;
+        let i1 = (d.x + d.r - 0.5).floor();
+        if i1 < 0.0 {
+            continue;
+        }
+        for i in i0..=(i1 as usize).min(w.saturating_sub(1)) {
+            let dx = i as f64 + 0.5 - d.x;
+            let t = d.y - (d.r * d.r - dx * dx).max(0.0).sqrt();
+            if t < top[i].0 {
+                top[i] = (t, 2.0 * d.r);
+            }
+        }
+    }
+    let mut sizes: Vec<f64> = top
+        .iter()
+        .filter(|t| t.0.is_finite())
+        .map(|t| t.1 * view.um_per_px)
+        .collect();
+    if sizes.is_empty() {
+        return None;
+    }
+    sizes.sort_by(f64::total_cmp);
+    // To 0.001 µm: the px round trip leaves 500.00000000000006.
+    Some((sizes[sizes.len() / 2] * 1e3).round() / 1e3)
+}
+
+/// The flat-cut floor: Ra_c (µm) of a plane cut through a packing of spheres of diameter d,
+/// per mm² of d². A retained piece cut exactly on a plane still shows its spheres' caps; seen
+/// from the side the face is the highest cap along each line of sight, and the σ = 5 px blur
+/// takes out the short waves of small caps, so the floor falls as d² rather than d.
+/// Measured (`cargo bench --bench multires -- floor`, `docs/dem.md`): flat cuts through seeded
+/// random packings at 5 µm/px with the default section parameters, mean + 2 SD over four cut
+/// heights and four azimuths, 65.8 µm at the study's sizes (0.5/0.45 mm), 4.3 µm at 0.125 mm,
+/// 2.4 µm at 0.1 mm (ring packings are smoother: 22.5, 0.4 and 0.15 µm); 66 µm / 0.25 mm².
+pub const FLAT_CUT_RA_C_UM_PER_MM2: f64 = 264.0;
+
+/// The smallest face Ra_c (µm) that particles of diameter `particle_size_um` can resolve,
+/// [`FLAT_CUT_RA_C_UM_PER_MM2`] × d²: a face whose Ra_c is below it cannot be told from a flat
+/// cut through such particles, and gets a `qc` warning.
+pub fn resolvable_ra_c_um(particle_size_um: f64) -> f64 {
+    let d_mm = 1e-3 * particle_size_um;
+    FLAT_CUT_RA_C_UM_PER_MM2 * d_mm * d_mm
+}

@@ -13,7 +13,10 @@ pub mod rows;
 pub mod view;
 
 pub use batch::{BatchParams, FaceResult};
-pub use face::{picture, pieces, render_piece, Look, Piece};
+pub use face::{
+    face_particle_size_um, picture, pieces, render_piece, resolvable_ra_c_um, Look, Piece,
+    FLAT_CUT_RA_C_UM_PER_MM2,
+};
 pub use fragment::{retained, Axis, End, Fragment, FragmentParams, Loose, Pieces};
 pub use io::{
     open_particles, read_bonds, read_particles, Bond, FileId, Format, ParticleSnapshot,

@@ -1,6 +1,6 @@
 //! One way from a rendered face to a scores row, used by `cutface render` and by the cut alike:
 //! the sample-naming rule, the renderer's columns (`cut_id, timestep, time_s, azimuth_deg,
-//! piece, particles, loose_particles`) and the outcome (the figures, or
+//! piece, particles, loose_particles, particle_size_um`) and the outcome (the figures, or
 //! `<path>: <sample>: <reason>`). `cut_id` is the cut's identity — one experimental unit
 //! whatever the number of azimuths and pieces rendered from it (`compare` aggregates by it).
 
@@ -11,7 +11,7 @@ use crate::scores::{CalibrationSource, ScoreRow, Source, Summary};
 use crate::table::fmt_f64;
 
 /// The renderer's columns of a scores row, in order.
-pub const FACE_COLUMNS: [&str; 7] = [
+pub const FACE_COLUMNS: [&str; 8] = [
     "cut_id",
     "timestep",
     "time_s",
@@ -19,6 +19,7 @@ pub const FACE_COLUMNS: [&str; 7] = [
     "piece",
     "particles",
     "loose_particles",
+    "particle_size_um",
 ];
 
 /// What the rows of one rendered source share.
@@ -76,6 +77,7 @@ pub fn face_row(src: &RowSource<'_>, f: &FaceResult) -> ScoreRow {
         f.piece.name().to_string(),
         f.particles.to_string(),
         f.loose_particles.to_string(),
+        f.particle_size_um.map(fmt_f64).unwrap_or_default(),
     ];
     let extra = FACE_COLUMNS
         .iter()
@@ -134,6 +136,7 @@ mod tests {
             azimuth_deg: az,
             particles: 3,
             loose_particles: 0,
+            particle_size_um: None,
             image: None,
             view: None,
             score: Err(Error::Section("no stalk".into())),

@@ -4,4 +4,5 @@
 mod cli;
 mod image_path;
 mod readers;
+mod resolution;
 pub mod stalk;

@@ -105,6 +105,7 @@ pub fn score_faces(
                     azimuth_deg: az,
                     particles: 0,
                     loose_particles: 0,
+                    particle_size_um: None,
                     image: None,
                     view: None,
                     score: Err(Error::Section(format!(

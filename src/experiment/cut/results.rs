@@ -94,7 +94,7 @@ pub fn conditions(sc: &Scenario) -> Vec<(String, String)> {
 
 /// Columns of a results row after the conditions: forces (docs/design.md's forces columns first),
 /// fracture, faces, run.
-pub const RESULT_COLUMNS: [&str; 46] = [
+pub const RESULT_COLUMNS: [&str; 48] = [
     "peak_radial_n",
     "peak_tangential_n",
     "peak_resultant_n",
@@ -121,6 +121,8 @@ pub const RESULT_COLUMNS: [&str; 46] = [
     "particles_inside_tools",
     "particles_inside_tools_max",
     "faces_scored",
+    "particles",
+    "particle_size_um",
     "ra_c_px",
     "ra_c_um",
     "ra_um",
@@ -212,6 +214,16 @@ pub fn result_cells(r: &CutResult, faces: &FaceScores) -> Vec<(String, String)> 
         r.run.particles_inside_tools.to_string(),
         r.run.particles_inside_tools_max.to_string(),
         format!("{}/{}", ok.len(), faces.rows.len()),
+        r.run.particles.to_string(),
+        {
+            let mut d: Vec<f64> = faces
+                .faces
+                .iter()
+                .filter_map(|f| f.particle_size_um)
+                .collect();
+            d.sort_by(f64::total_cmp);
+            d.get(d.len() / 2).map(|&v| fmt_f64(v)).unwrap_or_default()
+        },
         mean(&|s| Some(s.roughness.ra_c_px)),
         um_mean(&|s| s.roughness.ra_c_px),
         um_mean(&|s| s.roughness.ra_px),
