@@ -868,8 +868,8 @@ fn an_unstable_step_stops_the_run_with_a_clear_message() {
 }
 
 /// The small shear stalk with and without its band of 0.25 mm spheres, stopped at `travel_m`
-/// (before the first failures): (peak force over the travel, particles).
-fn shear_band_force(band: bool, travel_m: f64) -> (f64, usize) {
+/// (`None`: the test's own end, past the peak): (peak force over the travel, particles).
+fn shear_band_force(band: bool, travel_m: Option<f64>) -> (f64, usize) {
     let name = if band {
         "shear_small_band.toml"
     } else {
@@ -878,7 +878,9 @@ fn shear_band_force(band: bool, travel_m: f64) -> (f64, usize) {
     let mut sc = ScenarioFile::load(&scenarios().join(name))
         .unwrap()
         .scenario;
-    sc.shear.as_mut().unwrap().max_travel_m = Some(travel_m);
+    if travel_m.is_some() {
+        sc.shear.as_mut().unwrap().max_travel_m = travel_m;
+    }
     let mut prep = experiment::prepare(&sc, &scenarios()).unwrap();
     let n = prep.system.particles.len();
     let r = experiment::run(
@@ -895,11 +897,11 @@ fn shear_band_force(band: bool, travel_m: f64) -> (f64, usize) {
 /// Resolution consistency on a small stalk: a band of fine spheres across both shear planes
 /// (0.25 mm where the study's are 0.45–0.5 mm, bonds scaled by the band rule) leaves the shear
 /// box's force up to 0.4 mm of travel — the elastic rise, before the first bonds break —
-/// within 5 % of the stalk at the study's sizes. (The peak is not: docs/dem.md.)
+/// within 5 % of the stalk at the study's sizes.
 #[test]
 fn a_fine_band_keeps_the_stiffness_of_the_studys_sizes_in_the_shear_box() {
-    let (coarse, n0) = shear_band_force(false, 0.4e-3);
-    let (fine, n1) = shear_band_force(true, 0.4e-3);
+    let (coarse, n0) = shear_band_force(false, Some(0.4e-3));
+    let (fine, n1) = shear_band_force(true, Some(0.4e-3));
     assert!(
         n1 > 4 * n0,
         "the band has {n1} particles, the plain stalk {n0}"
@@ -910,9 +912,23 @@ fn a_fine_band_keeps_the_stiffness_of_the_studys_sizes_in_the_shear_box() {
     );
 }
 
-/// The band's bonds: strengths are the class's stresses; stiffness per area scales with
-/// 1/(r₁ + r₂) from the layers' sizes (fine–fine ×2, EL–fine ×0.5/0.375), so every bond's
-/// modulus k̄n·(r₁ + r₂) is the class's; the fine spheres are materials 4–6 (el1_fine, …).
+/// Resolution consistency of the calibrated force: with the toughness rule for the band's
+/// strengths (σc, τc × √f) the shear box's peak with a band of 0.25 mm spheres across both
+/// shear planes is within 5 % of the study's sizes (measured +4.4 %: 12.56 vs 12.04 N; at the
+/// same stress it was −27 %, the √d of the model's fracture toughness; docs/dem.md).
+#[test]
+fn the_shear_peak_with_a_fine_band_is_within_5_percent_of_the_studys_sizes() {
+    let (coarse, _) = shear_band_force(false, None);
+    let (fine, _) = shear_band_force(true, None);
+    assert!(
+        (fine / coarse - 1.0).abs() < 0.05,
+        "shear peak: band {fine:.3} N vs study sizes {coarse:.3} N"
+    );
+}
+
+/// The band's bonds: stiffness per area scales with f = (R₁ + R₂)/(r₁ + r₂) from the layers'
+/// sizes (fine–fine ×2, EL–fine ×0.5/0.375), so every bond's modulus k̄n·(r₁ + r₂) is the
+/// class's, and strengths with √f (the toughness rule); the fine spheres are materials 4–6.
 #[test]
 fn band_bonds_keep_the_strength_and_the_bond_modulus_of_their_class() {
     let sf = ScenarioFile::load(&scenarios().join("shear_small_band.toml")).unwrap();
@@ -938,8 +954,15 @@ fn band_bonds_keep_the_strength_and_the_bond_modulus_of_their_class() {
             (c.shear_stiffness_n_m3 / base.shear_stiffness_n_m3 - factor).abs() < 1e-12,
             "{a}-{b}"
         );
-        assert_eq!(c.normal_strength_pa, base.normal_strength_pa);
-        assert_eq!(c.shear_strength_pa, base.shear_strength_pa);
+        let s = factor.sqrt();
+        assert!(
+            (c.normal_strength_pa / base.normal_strength_pa - s).abs() < 1e-12,
+            "{a}-{b}"
+        );
+        assert!(
+            (c.shear_strength_pa / base.shear_strength_pa - s).abs() < 1e-12,
+            "{a}-{b}"
+        );
     }
     // Bonds form across the size interface.
     let p = &sys.particles;

@@ -12,7 +12,6 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::sim::BreakCriterion;
 use crate::sim::ContactLaw;
-use crate::sim::StalkSpec;
 use crate::sim::TriMesh;
 use crate::sim::Vec3;
 use crate::sim::{check_time_step, time_step_limits, TimeStepLimits};
@@ -21,6 +20,7 @@ use crate::sim::{
     MaterialEntry, MaterialTable,
 };
 use crate::sim::{read_lammps_data, read_table, FileGeometry};
+use crate::sim::{BandStrength, StalkSpec};
 use crate::sim::{BondFormation, SimParams, System};
 use crate::sim::{Layer, Particles};
 use crate::sim::{RigidMotion, Wall};
@@ -1044,7 +1044,8 @@ impl Scenario {
     ) -> Vec<u32> {
         let st = &self.stalk;
         let mut interface = Vec::new();
-        let rf = 0.5 * st.band.expect("has a band").sphere_diameter_m;
+        let band = st.band.expect("has a band");
+        let rf = 0.5 * band.sphere_diameter_m;
         let layer_r = [st.el1, st.el2, st.ip].map(|l| 0.5 * l.sphere_diameter_m);
         let layer_of = |k: usize| if k >= fine0 { k - fine0 } else { k };
         let radius = |k: usize| if k >= fine0 { rf } else { layer_r[k] };
@@ -1060,6 +1061,10 @@ impl Scenario {
                 let mut params = classes[base].params;
                 params.normal_stiffness_n_m3 *= factor;
                 params.shear_stiffness_n_m3 *= factor;
+                if band.strength == BandStrength::Toughness {
+                    params.normal_strength_pa *= factor.sqrt();
+                    params.shear_strength_pa *= factor.sqrt();
+                }
                 let c = classes.len() as u32;
                 class_of[a * n + b] = c;
                 class_of[b * n + a] = c;

@@ -40,7 +40,7 @@ pub use mesh::{closest_point_on_triangle, ContactScratch, Feature, MeshHit, TriM
 pub use neighbour::{pairs_within, PairList};
 pub use output::{broken_bonds_table, names, SnapshotWriter};
 pub use particles::{Layer, Particles};
-pub use stalk::{BandSpec, LayerSpec, Packing, Sphere, StalkSpec};
+pub use stalk::{BandSpec, BandStrength, LayerSpec, Packing, Sphere, StalkSpec};
 pub use step::{NonFinite, StageTimers, Stepper};
 pub use system::{BondFormation, Energy, SimParams, System};
 pub use timestep::{check_time_step, time_step_limits, TimeStepLimits};

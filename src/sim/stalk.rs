@@ -59,6 +59,20 @@ pub struct BandSpec {
     pub half_width_m: f64,
     /// Diameter of the fine spheres, in every layer, m. Default 0.1e-3.
     pub sphere_diameter_m: f64,
+    /// How the band's bond strengths follow their size. Default `toughness`.
+    pub strength: BandStrength,
+}
+
+/// How the strengths of a band's bonds follow the particle size (`[stalk.band] strength`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum BandStrength {
+    /// σc, τc × √((R₁ + R₂)/(r₁ + r₂)): the bonded model's fracture toughness, ∝ σc√R
+    /// (Potyondy & Cundall 2004), stays the layers' — what keeps the shear box's peak.
+    #[default]
+    Toughness,
+    /// σc, τc unchanged: the same stress at every size.
+    Stress,
 }
 
 impl Default for BandSpec {
@@ -67,6 +81,7 @@ impl Default for BandSpec {
             center_z_m: None,
             half_width_m: 1.0e-3,
             sphere_diameter_m: 0.1e-3,
+            strength: BandStrength::Toughness,
         }
     }
 }
@@ -566,6 +581,7 @@ mod tests {
                 center_z_m: Some(2e-3),
                 half_width_m: 1e-3,
                 sphere_diameter_m: 0.25e-3,
+                ..BandSpec::default()
             }),
             ..d
         }
@@ -581,8 +597,10 @@ mod tests {
         let (lo, hi) = spec.band_z_m().unwrap();
         for p in &s {
             if p.fine {
+                // The band grows to the coarse planes next to it (IP's 0.45 mm planes end
+                // 0.025 mm short of the band), never further than one coarse sphere.
                 assert_eq!(p.radius, 0.125e-3);
-                assert!(p.pos.z - p.radius >= lo - 1e-12 && p.pos.z + p.radius <= hi + 1e-12);
+                assert!(p.pos.z - p.radius >= lo - 0.45e-3 && p.pos.z + p.radius <= hi + 0.45e-3);
             } else {
                 assert!(p.pos.z + p.radius <= lo + 1e-12 || p.pos.z - p.radius >= hi - 1e-12);
             }
@@ -618,6 +636,9 @@ mod tests {
             ..spec.band.unwrap()
         });
         spec.length_m = 3e-3;
+        for l in [&mut spec.el1, &mut spec.el2, &mut spec.ip] {
+            l.count = l.count * 3 / 4;
+        }
         spec.band.as_mut().unwrap().center_z_m = Some(1.5e-3);
         spec.band.as_mut().unwrap().half_width_m = 0.15e-3;
         let a = spec.generate().unwrap();

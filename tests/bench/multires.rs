@@ -18,7 +18,8 @@
 //! `BENCH_SEEDS` (random-packing seeds per case, default 1 = the rings packing),
 //! `BENCH_HALF_WIDTH_MM` (the band's half-width, default 0.5 for the faces, 1.0 for the shear
 //! box), `BENCH_CENTER_MM` (the faces' band centre, default the root face: 2.5 or 12.5), `BENCH_JOBS` (default 2),
-//! `BENCH_OUT` (keep the outputs).
+//! `BENCH_STRENGTH` (`stress` or `toughness`, the band's strength rule; default the scenario
+//! default, toughness), `BENCH_OUT` (keep the outputs).
 
 #[path = "common.rs"]
 mod common;
@@ -64,6 +65,7 @@ fn floor() {
                     center_z_m: Some(0.5 * length),
                     half_width_m: 0.5 * length,
                     sphere_diameter_m: d,
+                    ..BandSpec::default()
                 }),
                 ..StalkSpec::default()
             };
@@ -149,9 +151,11 @@ fn with_band(text: &str, d_um: Option<f64>, half_width_m: f64, center_m: Option<
     match d_um {
         None => text.to_string(),
         Some(d) => format!(
-            "{text}\n[stalk.band]\n{}half_width_m = {half_width_m:e}\nsphere_diameter_m = {:e}\n",
+            "{text}\n[stalk.band]\n{}half_width_m = {half_width_m:e}\nsphere_diameter_m = {:e}\n{}",
             center_m.map_or(String::new(), |c| format!("center_z_m = {c:e}\n")),
-            d * 1e-6
+            d * 1e-6,
+            std::env::var("BENCH_STRENGTH")
+                .map_or(String::new(), |v| format!("strength = \"{v}\"\n"))
         ),
     }
 }

@@ -16,6 +16,7 @@ fn fine_stalk() -> Vec<Sphere> {
             center_z_m: Some(0.5 * length),
             half_width_m: 0.5 * length,
             sphere_diameter_m: 0.25e-3,
+            ..BandSpec::default()
         }),
         ..StalkSpec::default()
     };
