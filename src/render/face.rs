@@ -119,14 +119,15 @@ pub fn face_particle_size_um(view: &View) -> Option<f64> {
     for d in &view.discs {
         let i0 = ((d.x - d.r - 0.5).ceil().max(0.0)) as usize;
         let i1 = (d.x + d.r - 0.5).floor();
-        if i1 < 0.0 {
+        if i1 < 0.0 || i0 >= w {
             continue;
         }
-        for i in i0..=(i1 as usize).min(w.saturating_sub(1)) {
+        let i1 = (i1 as usize).min(w - 1);
+        for (i, slot) in top.iter_mut().enumerate().take(i1 + 1).skip(i0) {
             let dx = i as f64 + 0.5 - d.x;
             let t = d.y - (d.r * d.r - dx * dx).max(0.0).sqrt();
-            if t < top[i].0 {
-                top[i] = (t, 2.0 * d.r);
+            if t < slot.0 {
+                *slot = (t, 2.0 * d.r);
             }
         }
     }
@@ -149,8 +150,8 @@ pub fn face_particle_size_um(view: &View) -> Option<f64> {
 /// takes out the short waves of small caps, so the floor falls as d² rather than d.
 /// Measured (`cargo bench --bench multires -- floor`, `docs/dem.md`): flat cuts through seeded
 /// random packings at 5 µm/px with the default section parameters, mean + 2 SD over four cut
-/// heights and four azimuths, 65.8 µm at the study's sizes (0.5/0.45 mm), 4.3 µm at 0.125 mm,
-/// 2.4 µm at 0.1 mm (ring packings are smoother: 22.5, 0.4 and 0.15 µm); 66 µm / 0.25 mm².
+/// heights and four azimuths, 65.7 µm at the study's sizes (0.5/0.45 mm), 4.1 µm at 0.125 mm,
+/// 2.3 µm at 0.1 mm (ring packings are smoother: 13.4, 0.07 and 0.06 µm); 66 µm / 0.25 mm².
 pub const FLAT_CUT_RA_C_UM_PER_MM2: f64 = 264.0;
 
 /// The smallest face Ra_c (µm) that particles of diameter `particle_size_um` can resolve,

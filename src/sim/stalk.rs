@@ -635,9 +635,11 @@ mod tests {
             sphere_diameter_m: 0.1e-3,
             ..spec.band.unwrap()
         });
+        // Half the small stalk's counts per length: its EL1 covers 86 % of its cylinder, near
+        // the limit of a random packing, and with a band its spheres lose the band's length.
         spec.length_m = 3e-3;
         for l in [&mut spec.el1, &mut spec.el2, &mut spec.ip] {
-            l.count = l.count * 3 / 4;
+            l.count = l.count * 3 / 8;
         }
         spec.band.as_mut().unwrap().center_z_m = Some(1.5e-3);
         spec.band.as_mut().unwrap().half_width_m = 0.15e-3;

@@ -262,7 +262,7 @@ fn faces(dir: &Path) {
         };
         let write = |name: &str, t: &str| -> ScenarioFile {
             let p = out.join(format!("{name}_{tag}.toml"));
-            std::fs::write(&p, with_band(&seeded(&t), d, half, Some(center))).expect("write");
+            std::fs::write(&p, with_band(&seeded(t), d, half, Some(center))).expect("write");
             // Relative paths (an STL tool) would start from the fixtures; these have none.
             ScenarioFile::load(&p).expect("scenario")
         };
