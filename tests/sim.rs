@@ -991,10 +991,9 @@ fn band_bonds_keep_the_strength_and_the_bond_modulus_of_their_class() {
     }
     let t = sc.material_table().unwrap();
     let k = t.bond_class(t.index("el1_fine").unwrap(), t.index("el1").unwrap());
-    assert_eq!(
-        t.bonds[k as usize].normal_strength_pa,
-        2.0 * base.normal_strength_pa
-    );
+    // (×2 from the calibration, × √(0.5/0.375) from the toughness rule.)
+    let want = 2.0 * base.normal_strength_pa * (0.5e-3f64 / 0.375e-3).sqrt();
+    assert!((t.bonds[k as usize].normal_strength_pa / want - 1.0).abs() < 1e-12);
 }
 
 #[test]
