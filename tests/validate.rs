@@ -1426,3 +1426,69 @@ fn a_candidate_that_fits_the_packings_scatter_is_not_confirmed_on_held_out_packi
         }
     }
 }
+
+/// Failure flags are fitted by the binomial likelihood. The study's H1 counts are 12 of 50
+/// (conventional) and 3 of 50 (modular). A table model predicts a rate of 0.15 for both, and a
+/// candidate scales the conventional tool's rate by 1 + c. By hand: the MLE is
+/// π = 12/50 = 0.24, so c = 0.6, and the likelihood-ratio statistic is
+/// 2[12 ln(0.24/0.15) + 38 ln(0.76/0.85)] = 2.7745. The Gaussian approximation with the
+/// rate's SD, used before, gave 2.19. χ²/dof with the candidate is 81.77/99 < 1, so φ = 1.
+#[test]
+fn failure_flags_are_fitted_by_the_binomial_likelihood() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut t = cutface::table::Table::new(["tool", "conventional", "h1_tip_breakage"]);
+    for (tool, conv, k) in [("conventional", "1", 12), ("modular", "0", 3)] {
+        for i in 0..50 {
+            let flag = if i < k { "true" } else { "false" };
+            t.rows.push(vec![tool.into(), conv.into(), flag.into()]);
+        }
+    }
+    let preds = dir.path().join("rates.csv");
+    std::fs::write(
+        &preds,
+        "tool,h1_tip_breakage\nconventional,0.15\nmodular,0.15\n",
+    )
+    .unwrap();
+    let mut spec = ModelSpec::table(&preds).unwrap();
+    spec.add_user_effects(
+        parse_effects_toml(
+            "[effect.conventional_rate]\ndescription = \"the conventional tool breaks tips more often\"\n\
+             on = [\"h1_tip_breakage\"]\nfactor = \"1 + c * conventional\"\n\
+             params.c = { value = 0, lo = -0.9, hi = 5 }\n",
+            Path::new("rate.toml"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let r = run(
+        &t,
+        &spec,
+        &Options {
+            candidates: Some(vec!["conventional_rate".into()]),
+            ..Options::default()
+        },
+    );
+    let n = r
+        .noise
+        .iter()
+        .find(|n| n.observable == "h1_tip_breakage")
+        .unwrap();
+    assert!(
+        n.binomial && n.method.starts_with("binomial likelihood"),
+        "{n:?}"
+    );
+    let c = r.candidates.unwrap();
+    let k = &c.ranking[0];
+    let fitted = k.params.iter().find(|p| p.name == "c").unwrap().value;
+    assert!((fitted - 0.6).abs() < 1e-3, "c = {fitted}");
+    let hand = 2.0 * (12.0 * (0.24f64 / 0.15).ln() + 38.0 * (0.76f64 / 0.85).ln());
+    assert!((k.lrt - hand).abs() < 1e-3, "LRT {} vs {hand}", k.lrt);
+    // The base's χ² is the binomial deviance −2 ln L at 0.15 for all 100 cuts.
+    let dev = |k: f64, n: f64, p: f64| -2.0 * (k * p.ln() + (n - k) * (1.0 - p).ln());
+    let base = dev(12.0, 50.0, 0.15) + dev(3.0, 50.0, 0.15);
+    assert!(
+        (r.error.overall.chi2 - base).abs() < 1e-6,
+        "{}",
+        r.error.overall.chi2
+    );
+}

@@ -31,6 +31,10 @@ pub struct ObsNoise {
     pub observable: String,
     /// How it was obtained (one line).
     pub method: String,
+    /// 0/1 flags: fitted by the binomial likelihood (each row's deviance residual against the
+    /// predicted rate), not by σ; `sigma` is then the binomial SD of the measured rate, for
+    /// the plots and the descriptive figures.
+    pub binomial: bool,
     /// Relative SD (fraction) when `relative`, else absolute SD in the observable's unit.
     pub scale: f64,
     /// Whether `scale` is relative.
@@ -138,6 +142,7 @@ pub fn estimate(data: &Dataset, o: usize, spec: NoiseSpec) -> Result<ObsNoise> {
             return Ok(ObsNoise {
                 observable: name.clone(),
                 method: format!("per-row SD from column `{name}_sd`"),
+                binomial: false,
                 scale: f64::NAN,
                 relative: false,
                 dof: 0,
@@ -166,7 +171,8 @@ pub fn estimate(data: &Dataset, o: usize, spec: NoiseSpec) -> Result<ObsNoise> {
         }
         return Ok(ObsNoise {
             observable: name,
-            method: "binomial SD of each condition's rate".into(),
+            method: "binomial likelihood (deviance residuals against the predicted rate; σ shown: the binomial SD of each condition's rate)".into(),
+            binomial: true,
             scale: f64::NAN,
             relative: false,
             dof: 0,
@@ -232,6 +238,7 @@ pub fn estimate(data: &Dataset, o: usize, spec: NoiseSpec) -> Result<ObsNoise> {
         }
     };
     Ok(ObsNoise {
+        binomial: false,
         observable: name,
         method,
         scale,

@@ -127,6 +127,8 @@ struct Point {
     /// Whether it enters χ² and the fits (a derived observable whose components are all
     /// compared is reported, not fitted: it carries no independent information).
     fit: bool,
+    /// A 0/1 flag, fitted by the binomial likelihood ([`Point::resid`]).
+    binom: bool,
 }
 
 impl Point {
@@ -143,6 +145,21 @@ impl Point {
     }
     fn fold(&self) -> usize {
         self.fold as usize
+    }
+    /// Its standardised residual against the prediction `m`: (y − m)/σ; for a 0/1 flag the
+    /// binomial deviance residual sign(y − m)·√(−2 ln P(y | m)), m the predicted rate
+    /// (clamped to [1e-9, 1 − 1e-9]), so that Σ r² is −2 ln L and a χ² difference is the
+    /// likelihood ratio.
+    fn resid(&self, m: f64) -> f64 {
+        if !self.binom {
+            return (self.y - m) / self.sigma;
+        }
+        if !m.is_finite() {
+            return f64::NAN;
+        }
+        let q = m.clamp(1e-9, 1.0 - 1e-9);
+        let p = if self.y >= 0.5 { q } else { 1.0 - q };
+        (self.y - q).signum() * (-2.0 * p.ln()).sqrt()
     }
 }
 
@@ -189,7 +206,7 @@ impl Ctx<'_> {
                 .points
                 .iter()
                 .filter(|p| p.fit && train.is_none_or(|k| p.fold() != k))
-                .map(|p| (p.y - pred[p.row() * no + p.out()]) / p.sigma)
+                .map(|p| p.resid(pred[p.row() * no + p.out()]))
                 .chain(self.rels.iter().map(|r| r.residual(&pred, no)))
                 .collect())
         };
@@ -215,7 +232,7 @@ impl Ctx<'_> {
             .points
             .iter()
             .filter(|p| p.fit)
-            .map(|p| ((p.y - pred[p.row() * no + p.out()]) / p.sigma).powi(2))
+            .map(|p| p.resid(pred[p.row() * no + p.out()]).powi(2))
             .chain(self.rels.iter().map(|r| r.residual(&pred, no).powi(2)))
             .sum();
         Ok(if s.is_finite() { s } else { f64::INFINITY })
@@ -232,7 +249,7 @@ impl Ctx<'_> {
                 let mut s = 0.0;
                 let mut n = 0;
                 for p in self.points.iter().filter(|p| p.fit && p.fold() == k) {
-                    let r = (p.y - pred[p.row() * no + p.out()]) / p.sigma;
+                    let r = p.resid(pred[p.row() * no + p.out()]);
                     s += r * r;
                     n += 1;
                 }
@@ -657,6 +674,7 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
                     sigma: s,
                     fold: fold[r],
                     fit,
+                    binom: noise[k].binomial,
                 });
             } else {
                 empty += 1;
@@ -748,7 +766,7 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
     let k_free = base.params.iter().filter(|p| p.free).count();
     let resid: Vec<f64> = points
         .iter()
-        .map(|p| (p.y - pred[p.row() * no + p.out()]) / p.sigma)
+        .map(|p| p.resid(pred[p.row() * no + p.out()]))
         .collect();
     let fitted_idx: Vec<usize> = (0..points.len()).filter(|&i| points[i].fit).collect();
     let overall = error_stats(
