@@ -202,13 +202,7 @@ impl Ctx<'_> {
         };
         let resid = |x: &[f64]| -> Result<Vec<f64>> {
             let pred = ev.predict(&full(x))?;
-            Ok(self
-                .points
-                .iter()
-                .filter(|p| p.fit && train.is_none_or(|k| p.fold() != k))
-                .map(|p| p.resid(pred[p.row() * no + p.out()]))
-                .chain(self.rels.iter().map(|r| r.residual(&pred, no)))
-                .collect())
+            Ok(self.residuals(&pred, no, train).collect())
         };
         let out = levenberg_marquardt(&names, &x0, &lo, &hi, resid, self.lm)?;
         let theta = full(&out.x);
@@ -224,17 +218,27 @@ impl Ctx<'_> {
         Evaluator::new(self.model, self.vars, self.cache, effects)?.predict(theta)
     }
 
+    /// The standardised residuals of the predictions `pred` (`no` outputs a row) that a fit
+    /// minimises: the fitted points (those outside fold `train` when given), then the
+    /// relations.
+    fn residuals<'b>(
+        &'b self,
+        pred: &'b [f64],
+        no: usize,
+        train: Option<usize>,
+    ) -> impl Iterator<Item = f64> + 'b {
+        self.points
+            .iter()
+            .filter(move |p| p.fit && train.is_none_or(|k| p.fold() != k))
+            .map(move |p| p.resid(pred[p.row() * no + p.out()]))
+            .chain(self.rels.iter().map(move |r| r.residual(pred, no)))
+    }
+
     /// χ² of model + `effects` at `theta`: the fitted points and the relations.
     fn chi2_at(&self, effects: &[&Effect], theta: &[f64]) -> Result<f64> {
         let pred = self.predict(effects, theta)?;
         let no = self.model.observables().len();
-        let s: f64 = self
-            .points
-            .iter()
-            .filter(|p| p.fit)
-            .map(|p| p.resid(pred[p.row() * no + p.out()]).powi(2))
-            .chain(self.rels.iter().map(|r| r.residual(&pred, no).powi(2)))
-            .sum();
+        let s: f64 = self.residuals(&pred, no, None).map(|r| r * r).sum();
         Ok(if s.is_finite() { s } else { f64::INFINITY })
     }
 
@@ -380,6 +384,38 @@ fn error_stats(points: &[&Point], r: &[f64], pred: &[f64], no: usize, k: usize) 
         aic: chi2 + 2.0 * k as f64,
         bic: chi2 + k as f64 * (n.max(1) as f64).ln(),
     }
+}
+
+/// Adds a model's own scatter to each point's variance: σ² = σ₀² + var × `factor` × m, σ₀ the
+/// point's measured σ (`measured`), var the variance of the model's prediction for it and m
+/// the points of its condition and observable. The model's error is common to the m rows of a
+/// condition, so each row carries it m times and the condition's mean has the variance s²/m +
+/// var — rows treated as independent would count it m times over. A point whose var is not a
+/// positive number keeps σ₀. Returns σ/σ₀ of every point that changed.
+fn add_model_scatter(
+    points: &mut [Point],
+    measured: &[f64],
+    var: &[f64],
+    factor: f64,
+    cond_index: &[usize],
+    no: usize,
+) -> Vec<f64> {
+    let mut m: std::collections::HashMap<(usize, usize), f64> = Default::default();
+    for p in points.iter() {
+        *m.entry((cond_index[p.row()], p.out())).or_default() += 1.0;
+    }
+    let mut ratios = Vec::new();
+    for (p, &s0) in points.iter_mut().zip(measured) {
+        let v = var[p.row() * no + p.out()] * factor * m[&(cond_index[p.row()], p.out())];
+        p.sigma = if v.is_finite() && v > 0.0 {
+            let s = (s0 * s0 + v).sqrt();
+            ratios.push(s / s0);
+            s
+        } else {
+            s0
+        };
+    }
+    ratios
 }
 
 /// The rows of `data` whose condition values match `spec` (`col=value` words), usable ones.
@@ -710,33 +746,18 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
     // A model with its own scatter (the DEM over its seeds): its prediction's variance adds
     // to the measurement's, once, at the initial parameters.
     let nm = model.params().len();
-    // The model's error is common to every row of a condition: each row carries it m times
-    // (m rows of the condition and observable), so that the condition's mean has the
-    // variance s²/m + var — rows treated as independent would count it m times over.
-    let rows_of = |points: &[Point]| {
-        let mut m: std::collections::HashMap<(usize, usize), f64> = Default::default();
-        for p in points {
-            *m.entry((data.cond_index[p.row()], p.out())).or_default() += 1.0;
-        }
-        points
-            .iter()
-            .map(|p| m[&(data.cond_index[p.row()], p.out())])
-            .collect::<Vec<f64>>()
-    };
     // The measured σ of each point before a model's scatter is added to it.
     let measured_sigma: Vec<f64> = points.iter().map(|p| p.sigma).collect();
     if let Some(var) = model.prediction_variance(&start[..nm])? {
         let no = model.observables().len();
-        let m = rows_of(&points);
-        let mut ratios: Vec<f64> = Vec::new();
-        for (p, m) in points.iter_mut().zip(&m) {
-            let v = var[p.row() * no + p.out()] * m;
-            if v.is_finite() && v > 0.0 {
-                let s = (p.sigma * p.sigma + v).sqrt();
-                ratios.push(s / p.sigma);
-                p.sigma = s;
-            }
-        }
+        let mut ratios = add_model_scatter(
+            &mut points,
+            &measured_sigma,
+            &var,
+            1.0,
+            &data.cond_index,
+            no,
+        );
         ratios.sort_by(f64::total_cmp);
         extra_notes.push(format!(
             "the model's own scatter (SD² over its seeds / seeds, times the rows of the condition) is added to each value's variance: σ grew by a median factor {:.3} ({} of {} values)",
@@ -1251,18 +1272,16 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
             if let Some(h) = model.on_held_out_packings() {
                 let before = runs_made();
                 let mut held_points = points.clone();
-                let no = model.observables().len();
                 if let Some(var) = h.pooled.prediction_variance(&base.theta[..nm])? {
                     let scale = h.pooled_count as f64 / h.held_count as f64;
-                    let m = rows_of(&points);
-                    for ((p, s0), m) in held_points.iter_mut().zip(&measured_sigma).zip(&m) {
-                        let v = var[p.row() * no + p.out()] * scale * m;
-                        p.sigma = if v.is_finite() && v > 0.0 {
-                            (s0 * s0 + v).sqrt()
-                        } else {
-                            *s0
-                        };
-                    }
+                    add_model_scatter(
+                        &mut held_points,
+                        &measured_sigma,
+                        &var,
+                        scale,
+                        &data.cond_index,
+                        no,
+                    );
                 }
                 let hb_cache = BaseCache::new();
                 let hb = Ctx {
