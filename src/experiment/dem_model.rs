@@ -8,8 +8,8 @@
 //! scenario twice.
 
 use super::sweep::{
-    fingerprint, from_value, full_value, get_number, matching_keys, resolve_key, run_one,
-    scenario_fingerprint, set_number, store, Case, Plan, PlannedRun, PLAN_FORMAT,
+    fingerprint, from_value, full_value, get_number, matching_keys, resolve_key,
+    scenario_fingerprint, set_number, store, store_run, Case, Plan, PlannedRun, PLAN_FORMAT,
 };
 use super::{Scenario, ScenarioFile};
 use crate::error::{Error, Result};
@@ -421,40 +421,30 @@ impl DemModel {
     /// Makes one run into the cache, as a plan's run would be made; its observables, or None
     /// when it failed.
     fn make(&self, run: &Run) -> Option<Vec<f64>> {
-        let cache = &self.shared.cache;
-        let name = &run.case.name;
-        let ran = store::RanBy::here("validate");
-        store::clear(cache, name);
-        let dir = store::run_dir(cache, name);
-        let section = section::Params::default();
-        match run_one(&run.case, &dir, &[], self.cfg.threads, &section).and_then(|row| {
-            store::mark_complete(cache, name, &run.fp, &run.sfp, &row, &ran)?;
-            Ok(row)
-        }) {
-            Ok(row) => {
-                self.shared.made.fetch_add(1, Ordering::Relaxed);
-                let v = self.values(&row);
-                if v.is_none() {
-                    self.shared.failed.fetch_add(1, Ordering::Relaxed);
-                }
-                v
-            }
-            Err(e) => {
-                self.shared.made.fetch_add(1, Ordering::Relaxed);
-                self.shared.failed.fetch_add(1, Ordering::Relaxed);
-                let row = vec![
-                    ("status".to_string(), "failed".to_string()),
-                    ("error".to_string(), e.to_string()),
-                ];
-                let _ = store::mark_failed(cache, name, &run.fp, &run.sfp, &row, &ran);
+        let made = store_run(
+            &self.shared.cache,
+            &run.case,
+            &[],
+            self.cfg.threads,
+            &section::Params::default(),
+            &store::RanBy::here("validate"),
+        );
+        self.shared.made.fetch_add(1, Ordering::Relaxed);
+        let v = match made {
+            Ok(row) => self.values(&row),
+            Err((e, _)) => {
                 self.shared
                     .errors
                     .lock()
                     .expect("errors lock")
-                    .push(format!("{name}: {e}"));
+                    .push(format!("{}: {e}", run.case.name));
                 None
             }
+        };
+        if v.is_none() {
+            self.shared.failed.fetch_add(1, Ordering::Relaxed);
         }
+        v
     }
 
     /// Checks that every key pattern of the parameters and effects matches a numeric key of

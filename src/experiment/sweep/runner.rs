@@ -285,9 +285,7 @@ pub fn run_cases(
         }
         let k = indices[j];
         let case = &cases[k];
-        let dir = store::run_dir(&opts.out, &case.name);
         let fp = fingerprint(case, &opts.section);
-        let sfp = scenario_fingerprint(&case.scenario, &opts.section);
         let t = Instant::now();
         let report =
             |row: Vec<(String, String)>, skipped: bool, error: Option<String>| CaseReport {
@@ -307,21 +305,10 @@ pub fn run_cases(
         let rep = match prior {
             Stored::Complete { row, .. } => report(row, true, None),
             Stored::Failed { .. } | Stored::Missing => {
-                store::clear(&opts.out, &case.name);
                 let cond = case_conditions(case, &axis_keys);
-                let out = run_one(case, &dir, &cond, opts.threads, &opts.section).and_then(|row| {
-                    store::mark_complete(&opts.out, &case.name, &fp, &sfp, &row, &ran)?;
-                    Ok(row)
-                });
-                match out {
+                match store_run(&opts.out, case, &cond, opts.threads, &opts.section, &ran) {
                     Ok(row) => report(row, false, None),
-                    Err(e) => {
-                        let row = failed_row(case, &cond, &e, t.elapsed().as_secs_f64());
-                        // Best effort: a run whose folder cannot be written may not be able
-                        // to leave its marker either; a merge then lists it as missing.
-                        let _ = store::mark_failed(&opts.out, &case.name, &fp, &sfp, &row, &ran);
-                        report(row, false, Some(e.to_string()))
-                    }
+                    Err((e, row)) => report(row, false, Some(e.to_string())),
                 }
             }
         };
@@ -341,6 +328,37 @@ pub fn run_cases(
         .into_iter()
         .flatten()
         .collect())
+}
+
+/// A results row: (column, value) pairs.
+pub type Row = Vec<(String, String)>;
+
+/// Makes run `case` in the run store `out`: clears its folder, runs it ([`run_one`]) and marks
+/// it complete under its fingerprints; a run that fails is marked failed with its failed row
+/// (best effort: a run whose folder cannot be written may not be able to leave its marker
+/// either; a merge then lists it as missing). Its results row, or the error and the failed row.
+pub fn store_run(
+    out: &Path,
+    case: &Case,
+    cond: &[(String, String)],
+    threads: usize,
+    section: &section::Params,
+    ran: &RanBy,
+) -> std::result::Result<Row, (Error, Row)> {
+    let t = Instant::now();
+    let fp = fingerprint(case, section);
+    let sfp = scenario_fingerprint(&case.scenario, section);
+    store::clear(out, &case.name);
+    let dir = store::run_dir(out, &case.name);
+    let made = run_one(case, &dir, cond, threads, section).and_then(|row| {
+        store::mark_complete(out, &case.name, &fp, &sfp, &row, ran)?;
+        Ok(row)
+    });
+    made.map_err(|e| {
+        let row = failed_row(case, cond, &e, t.elapsed().as_secs_f64());
+        let _ = store::mark_failed(out, &case.name, &fp, &sfp, &row, ran);
+        (e, row)
+    })
 }
 
 /// Runs one case into `dir` and returns its results row: a cutting scenario through
