@@ -333,3 +333,135 @@ fn validate_plan_fans_its_runs_out_and_ends_with_the_direct_result() {
         "{\"mine\": 1}\n"
     );
 }
+
+/// `[observe]` reads an observable from a result column of another name: the study's 0/1
+/// failure flags from the run's share of faces the scorer flagged (`h1_tip_breakage_frac`),
+/// fitted by their binomial likelihood, and face Ra_c in px from the run's `ra_c_px` — the
+/// report's predictions are exactly the cached run's cells. A column no run writes is refused.
+#[test]
+fn observe_reads_failure_flags_and_face_roughness_from_the_runs_result_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let wb = fixtures().join("workbench");
+    let model = |observe: &str| {
+        format!(
+            "model = \"dem\"\nscenario_column = \"test\"\nthreads = 1\n\
+             observables = [\"ra_c_px\"]\n\
+             [observe]\n{observe}\n\
+             [scenarios]\ncut = \"{}\"\ntension = \"{}\"\n\
+             [map]\nblade_angle_deg = \"tool.blade_angle_deg\"\n\
+             [params.strength]\nscale = [\"bonds.*.normal_strength_pa\"]\n\
+             value = 1\nlo = 0.3\nhi = 3\nfree = false\n",
+            wb.join("cut.toml").display(),
+            wb.join("tension.toml").display()
+        )
+    };
+    std::fs::write(
+        d.join("dem.toml"),
+        model("h1_tip_breakage = \"h1_tip_breakage_frac\"\nh3_oblique = \"h3_oblique_frac\""),
+    )
+    .unwrap();
+    // Ten cuts at 30°, three of them flagged H1, one H3; a mean Ra_c of 4 px.
+    let mut csv =
+        String::from("test,blade_angle_deg,sample,h1_tip_breakage,h3_oblique,ra_c_px,ra_c_px_sd\n");
+    for k in 0..10 {
+        let ra = if k == 0 { "4,0.4" } else { "," };
+        csv += &format!("cut,30,c{k},{},{},{ra}\n", k < 3, k == 9);
+    }
+    std::fs::write(d.join("m.csv"), csv).unwrap();
+    let o = run_in(
+        d,
+        &[
+            "validate",
+            "--model",
+            "dem.toml",
+            "--measured",
+            "m.csv",
+            "--cache",
+            "cache",
+            "--out",
+            "v",
+            "--no-search",
+            "--no-plots",
+        ],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let r = report(&d.join("v"));
+    assert_eq!(
+        runs(&r).0,
+        1,
+        "one condition, one seed: {:?}",
+        r["model_notes"]
+    );
+    // The one run's own cells.
+    let runs_dir = d.join("cache/runs");
+    let run = std::fs::read_dir(&runs_dir)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("result.json")).unwrap()).unwrap();
+    let cell = |c: &str| -> f64 { result["row"][c].as_str().unwrap().parse().unwrap() };
+    let conds = r["worst"].as_array().expect("conditions × observables");
+    let predicted = |obs: &str| -> f64 {
+        conds
+            .iter()
+            .find(|c| c["observable"] == obs)
+            .unwrap_or_else(|| panic!("no {obs} in {conds:?}"))["predicted"]
+            .as_f64()
+            .unwrap()
+    };
+    assert_eq!(predicted("h1_tip_breakage"), cell("h1_tip_breakage_frac"));
+    assert_eq!(predicted("h3_oblique"), cell("h3_oblique_frac"));
+    assert_eq!(predicted("ra_c_px"), cell("ra_c_px"));
+    let noise = r["noise"].as_array().unwrap();
+    let method = |obs: &str| {
+        noise.iter().find(|n| n["observable"] == obs).unwrap()["method"]
+            .as_str()
+            .unwrap()
+            .to_string()
+    };
+    assert!(method("h1_tip_breakage").contains("binomial"), "{noise:?}");
+    assert!(method("ra_c_px").contains("ra_c_px_sd"), "{noise:?}");
+
+    // A column no run writes, and a face observable of a model whose runs are force tests.
+    std::fs::write(d.join("bad.toml"), model("h1_tip_breakage = \"h1_frac\"")).unwrap();
+    let e = refused(
+        d,
+        &[
+            "validate",
+            "--model",
+            "bad.toml",
+            "--measured",
+            "m.csv",
+            "--cache",
+            "cache",
+            "--no-search",
+        ],
+    );
+    assert!(
+        e.contains("observe.h1_tip_breakage") && e.contains("`h1_frac`"),
+        "{e}"
+    );
+    std::fs::write(d.join("t.csv"), "test,ra_c_px\ntension,3\n").unwrap();
+    std::fs::write(d.join("ok.toml"), model("")).unwrap();
+    let e = refused(
+        d,
+        &[
+            "validate",
+            "--model",
+            "ok.toml",
+            "--measured",
+            "t.csv",
+            "--cache",
+            "cache",
+            "--no-search",
+        ],
+    );
+    assert!(
+        e.contains("observables") && e.contains("force tests: peak_force_n"),
+        "{e}"
+    );
+}

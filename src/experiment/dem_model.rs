@@ -11,7 +11,7 @@ use super::sweep::{
     fingerprint, from_value, full_value, get_number, matching_keys, resolve_key,
     scenario_fingerprint, set_number, store, store_run, Case, Plan, PlannedRun, PLAN_FORMAT,
 };
-use super::{Scenario, ScenarioFile};
+use super::{cut, Scenario, ScenarioFile};
 use crate::error::{Error, Result};
 use crate::model::{
     DemAction, DemConfig, Effect, EffectKind, HeldOutPackings, Model, Param, RowsView,
@@ -407,7 +407,7 @@ impl DemModel {
         }
         Some(
             self.cfg
-                .observables
+                .columns
                 .iter()
                 .map(|o| {
                     cell(o)
@@ -445,6 +445,56 @@ impl DemModel {
             self.shared.failed.fetch_add(1, Ordering::Relaxed);
         }
         v
+    }
+
+    /// Checks that every observable's result column is an output of at least one condition's
+    /// test: a cut writes [`cut::RESULT_COLUMNS`], the force tests (bench, tensile,
+    /// compression, shear) their peak force `peak_force_n` (see [`super::sweep::run_one`]). A name
+    /// no run writes would otherwise be a silent gap in every prediction.
+    fn check_columns(&self) -> Result<()> {
+        let cut = self
+            .prep
+            .conds
+            .iter()
+            .any(|c| c.value.get("tool").is_some());
+        let force = self
+            .prep
+            .conds
+            .iter()
+            .any(|c| c.value.get("tool").is_none());
+        for (o, col) in self.cfg.observables.iter().zip(&self.cfg.columns) {
+            let from_cut = cut && cut::RESULT_COLUMNS.contains(&col.as_str());
+            let from_force = force && col == "peak_force_n";
+            if from_cut || from_force {
+                continue;
+            }
+            let key = if o == col {
+                format!("{}: observables", self.cfg.path.display())
+            } else {
+                format!("{}: observe.{o}", self.cfg.path.display())
+            };
+            let mut outputs: Vec<&str> = Vec::new();
+            if cut {
+                outputs.extend(cut::RESULT_COLUMNS.iter().filter(|c| {
+                    !matches!(
+                        **c,
+                        "status" | "error" | "ending" | "fracture_mode" | "initiation"
+                    )
+                }));
+            }
+            if force {
+                outputs.push("peak_force_n");
+            }
+            return Err(Error::param(
+                key,
+                format!(
+                    "`{o}` is read from the result column `{col}`, which none of the model's runs writes ({}: {}); map it with `[observe] {o} = \"column\"`",
+                    if cut && force { "cuts and force tests" } else if cut { "cuts" } else { "force tests" },
+                    outputs.join(", ")
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// Checks that every key pattern of the parameters and effects matches a numeric key of
@@ -689,6 +739,7 @@ impl Model for DemModel {
             notes,
         });
         self.check_keys()?;
+        self.check_columns()?;
         Ok(why)
     }
     fn evaluate(&self, theta: &[f64]) -> Result<Vec<f64>> {

@@ -65,6 +65,8 @@ struct ModelToml {
     jobs: Option<usize>,
     cache: Option<String>,
     fd_step: Option<f64>,
+    #[serde(default)]
+    observe: BTreeMap<String, String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -269,6 +271,7 @@ impl ModelSpec {
                 ("jobs", m.jobs.is_some()),
                 ("cache", m.cache.is_some()),
                 ("fd_step", m.fd_step.is_some()),
+                ("observe", !m.observe.is_empty()),
             ];
             if let Some((k, _)) = dem_only.iter().find(|(_, given)| *given) {
                 return Err(Error::param(
@@ -800,16 +803,36 @@ fn dem_config(m: &ModelToml, path: &Path) -> Result<DemConfig> {
             action,
         });
     }
+    // `[observe] name = "column"`: the observable `name` is read from the result column
+    // `column` (e.g. the study's 0/1 flag `h1_tip_breakage` from the run's
+    // `h1_tip_breakage_frac`); every other observable from the column of its own name.
+    let mut observables: Vec<String> = m
+        .observables
+        .clone()
+        .unwrap_or_else(|| DEM_OBSERVABLES.iter().map(|s| s.to_string()).collect());
+    for (name, column) in &m.observe {
+        if column.trim().is_empty() {
+            return Err(Error::param(
+                key(&format!("observe.{name}")),
+                "names the result column the observable is read from: it is empty",
+            ));
+        }
+        if !observables.contains(name) {
+            observables.push(name.clone());
+        }
+    }
+    let columns = observables
+        .iter()
+        .map(|o| m.observe.get(o).cloned().unwrap_or_else(|| o.clone()))
+        .collect();
     let cfg = DemConfig {
         path: path.to_path_buf(),
         scenario_column: m.scenario_column.clone().unwrap_or_else(|| "tool".into()),
         scenarios,
         map: m.map.iter().map(|(a, b)| (a.clone(), b.clone())).collect(),
         seeds,
-        observables: m
-            .observables
-            .clone()
-            .unwrap_or_else(|| DEM_OBSERVABLES.iter().map(|s| s.to_string()).collect()),
+        columns,
+        observables,
         params,
         threads: m.threads.unwrap_or(1),
         jobs: m.jobs,

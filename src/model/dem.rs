@@ -50,6 +50,9 @@ pub struct DemConfig {
     /// Observables predicted (default: peak_radial_n, peak_tangential_n, peak_resultant_n,
     /// peak_force_n, ra_c_um).
     pub observables: Vec<String>,
+    /// The result column each observable is read from, in the order of `observables`: its own
+    /// name unless `[observe] name = "column"` says otherwise.
+    pub columns: Vec<String>,
     /// The model's parameters.
     pub params: Vec<DemParam>,
     /// Stepper threads per run. Default 1.

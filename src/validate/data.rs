@@ -13,6 +13,8 @@ pub const DEFAULT_CONDITIONS: &[&str] = &["test", "tool", "blade_angle_deg", "fe
 /// Columns that are never covariates (bookkeeping of the scores and forces tables).
 pub const BOOKKEEPING: &[&str] = &[
     "sample",
+    // The count of values a summary row stands for (the study's 30 sections per tool).
+    "n",
     "source",
     "path",
     "status",

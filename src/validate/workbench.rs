@@ -406,6 +406,12 @@ fn add_model_scatter(
     }
     let mut ratios = Vec::new();
     for (p, &s0) in points.iter_mut().zip(measured) {
+        // A 0/1 flag's residual is its binomial deviance, which has no σ to widen: the
+        // model's scatter of a predicted rate is not in its likelihood (docs/workbench.md).
+        if p.binom {
+            p.sigma = s0;
+            continue;
+        }
         let v = var[p.row() * no + p.out()] * factor * m[&(cond_index[p.row()], p.out())];
         p.sigma = if v.is_finite() && v > 0.0 {
             let s = (s0 * s0 + v).sqrt();
@@ -759,12 +765,22 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
             no,
         );
         ratios.sort_by(f64::total_cmp);
-        extra_notes.push(format!(
-            "the model's own scatter (SD² over its seeds / seeds, times the rows of the condition) is added to each value's variance: σ grew by a median factor {:.3} ({} of {} values)",
-            ratios.get(ratios.len() / 2).copied().unwrap_or(1.0),
-            ratios.len(),
-            points.len()
-        ));
+        let flags = points.iter().filter(|p| p.binom).count();
+        let not_flags = if flags > 0 {
+            format!("; not to the {flags} 0/1 flag(s), fitted by their binomial likelihood, which has no σ")
+        } else {
+            String::new()
+        };
+        extra_notes.push(if flags == points.len() {
+            format!("the model's own scatter (SD² over its seeds) is not added{not_flags}")
+        } else {
+            format!(
+                "the model's own scatter (SD² over its seeds / seeds, times the rows of the condition) is added to each value's variance: σ grew by a median factor {:.3} ({} of {} values){not_flags}",
+                ratios.get(ratios.len() / 2).copied().unwrap_or(1.0),
+                ratios.len(),
+                points.len(),
+            )
+        });
     }
     let rels = resolve_relations(&opts.relations, data, model, &points, &usable)?;
     let ctx = Ctx {
