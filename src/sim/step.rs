@@ -49,6 +49,9 @@ pub struct StageTimers {
     pub integrate: Duration,
     /// Steps taken.
     pub steps: u64,
+    /// Of them, steps the stepper ran on one thread because one thread had been the faster
+    /// (a loaded machine: [`Stepper::steps`]).
+    pub steps_on_one_thread: u64,
     /// Pair-list builds.
     pub neighbour_builds: u64,
 }
@@ -118,9 +121,74 @@ struct WallOut {
     side: Vec3,
 }
 
-/// Advances a [`System`]; owns only scratch buffers and the thread pool.
+/// With more than one thread, which pool runs the next batch of steps: the stepper measures
+/// the wall time per step on each and uses the faster, probing the other now and then.
+///
+/// On a machine where another process holds a core, a per-step fork–join over two threads
+/// waits whenever the operating system parks one of them mid-stage, and two threads can be
+/// slower than one. The outputs are the same bits on any number of threads (the work is split
+/// in fixed chunks and summed in a fixed order), so switching between the pools changes only
+/// the wall time.
+struct ThreadChoice {
+    /// The one-thread pool.
+    one: std::sync::Arc<rayon::ThreadPool>,
+    /// Smoothed wall seconds per step: [all threads, one thread] (NaN: not measured yet).
+    per_step: [f64; 2],
+    /// Batches since the last probe of the pool not in use.
+    since_probe: u32,
+    /// Batches between probes: doubles (to [`MAX_PROBE_INTERVAL`]) while a probe loses, back
+    /// to [`MIN_PROBE_INTERVAL`] when the choice changes.
+    probe_every: u32,
+}
+
+const MIN_PROBE_INTERVAL: u32 = 8;
+const MAX_PROBE_INTERVAL: u32 = 256;
+
+impl ThreadChoice {
+    /// Index of the pool to use for the next batch: 0 all threads, 1 one thread.
+    fn pick(&mut self) -> usize {
+        let best = self.best();
+        self.since_probe += 1;
+        if self.since_probe >= self.probe_every
+            || self.per_step[1 - best].is_nan() && self.since_probe > 1
+        {
+            self.since_probe = 0;
+            1 - best
+        } else {
+            best
+        }
+    }
+
+    fn best(&self) -> usize {
+        usize::from(
+            self.per_step[1] < self.per_step[0]
+                || self.per_step[0].is_nan() && !self.per_step[1].is_nan(),
+        )
+    }
+
+    /// Records a batch of `n` steps on pool `k` that took `secs`.
+    fn record(&mut self, k: usize, n: u64, secs: f64) {
+        if n == 0 {
+            return;
+        }
+        let before = self.best();
+        let was_probe = k != before;
+        let x = secs / n as f64;
+        let e = &mut self.per_step[k];
+        *e = if e.is_nan() { x } else { 0.5 * *e + 0.5 * x };
+        if self.best() != before {
+            self.probe_every = MIN_PROBE_INTERVAL;
+        } else if was_probe {
+            self.probe_every = (self.probe_every * 2).min(MAX_PROBE_INTERVAL);
+        }
+    }
+}
+
+/// Advances a [`System`]; owns only scratch buffers and the thread pools.
 pub struct Stepper {
     pool: std::sync::Arc<rayon::ThreadPool>,
+    /// With more than one thread: the one-thread pool and the choice between them.
+    choice: Option<ThreadChoice>,
     threads: usize,
     nb: NeighbourScratch,
     pair_out: Vec<Out3>,
@@ -151,8 +219,23 @@ impl Stepper {
             .num_threads(threads)
             .build()
             .map_err(|e| Error::Sim(format!("cannot start {threads} threads: {e}")))?;
+        let choice = if threads > 1 {
+            let one = rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .map_err(|e| Error::Sim(format!("cannot start a thread: {e}")))?;
+            Some(ThreadChoice {
+                one: std::sync::Arc::new(one),
+                per_step: [f64::NAN; 2],
+                since_probe: 0,
+                probe_every: MIN_PROBE_INTERVAL,
+            })
+        } else {
+            None
+        };
         Ok(Stepper {
             pool: std::sync::Arc::new(pool),
+            choice,
             threads,
             nb: NeighbourScratch::default(),
             pair_out: Vec::new(),
@@ -173,6 +256,13 @@ impl Stepper {
         })
     }
 
+    /// This stepper always uses all its threads, never one on a loaded machine (for
+    /// measuring the fork–join itself).
+    pub fn always_all_threads(mut self) -> Stepper {
+        self.choice = None;
+        self
+    }
+
     /// Worker threads.
     pub fn threads(&self) -> usize {
         self.threads
@@ -184,16 +274,33 @@ impl Stepper {
         self.steps(sys, 1)
     }
 
-    /// Advances `sys` by `n` steps inside one entry into the thread pool (cheaper than `n`
+    /// Advances `sys` by `n` steps inside one entry into a thread pool (cheaper than `n`
     /// calls of [`Stepper::step`]); stops at the first non-finite step.
+    ///
+    /// With more than one thread, the batch runs on all of them or on one, whichever has
+    /// taken less wall time per step lately (`ThreadChoice`; the outputs are the same bits
+    /// either way); [`StageTimers::steps_on_one_thread`] counts the steps run on one.
     pub fn steps(&mut self, sys: &mut System, n: u64) -> std::result::Result<(), NonFinite> {
-        let pool = self.pool.clone();
-        pool.install(|| {
+        let k = self.choice.as_mut().map_or(0, |c| c.pick());
+        let pool = match (&self.choice, k) {
+            (Some(c), 1) => c.one.clone(),
+            _ => self.pool.clone(),
+        };
+        let (t0, s0) = (Instant::now(), sys.steps);
+        let r = pool.install(|| {
             for _ in 0..n {
                 self.step_inner(sys)?;
             }
             Ok(())
-        })
+        });
+        let done = sys.steps.saturating_sub(s0);
+        if k == 1 {
+            self.timers.steps_on_one_thread += done;
+        }
+        if let Some(c) = self.choice.as_mut() {
+            c.record(k, done, t0.elapsed().as_secs_f64());
+        }
+        r
     }
 
     fn step_inner(&mut self, sys: &mut System) -> std::result::Result<(), NonFinite> {
@@ -872,5 +979,59 @@ fn unpredict(sys: &mut System, dt: f64) {
             p.vel[i] -= p.force[i] * (half / p.mass[i]);
             p.omega[i] -= p.torque[i] * (half / p.inertia[i]);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn choice() -> ThreadChoice {
+        ThreadChoice {
+            one: std::sync::Arc::new(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(1)
+                    .build()
+                    .unwrap(),
+            ),
+            per_step: [f64::NAN; 2],
+            since_probe: 0,
+            probe_every: MIN_PROBE_INTERVAL,
+        }
+    }
+
+    /// Runs `batches` batches of 50 steps, pool k taking `cost[k]` s a step; the share of
+    /// batches on one thread.
+    fn run(c: &mut ThreadChoice, cost: [f64; 2], batches: usize) -> f64 {
+        let mut one = 0;
+        for _ in 0..batches {
+            let k = c.pick();
+            one += k;
+            c.record(k, 50, 50.0 * cost[k]);
+        }
+        one as f64 / batches as f64
+    }
+
+    #[test]
+    fn the_stepper_runs_on_the_faster_pool_and_probes_the_other_less_and_less() {
+        let mut c = choice();
+        // Quiet machine: two threads at 0.6 of one thread's time a step. The one-thread pool
+        // is probed on the second batch, then every 8, 16, … up to 256 batches.
+        let share = run(&mut c, [0.6e-3, 1.0e-3], 1000);
+        assert_eq!(c.best(), 0);
+        assert_eq!(c.probe_every, MAX_PROBE_INTERVAL);
+        assert!(
+            share > 0.0 && share < 0.02,
+            "one thread on {share} of the batches"
+        );
+        // The machine gets loaded: two threads now take 1.5× one thread's time. The next
+        // probe finds it and the stepper stays on one thread.
+        let share = run(&mut c, [1.5e-3, 1.0e-3], 1000);
+        assert_eq!(c.best(), 1);
+        assert!(share > 0.7, "one thread on {share} of the batches");
+        // Quiet again: the probes of the two-thread pool find it faster and it takes over.
+        let share = run(&mut c, [0.6e-3, 1.0e-3], 1000);
+        assert_eq!(c.best(), 0);
+        assert!(share < 0.3, "one thread on {share} of the batches");
     }
 }

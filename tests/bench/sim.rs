@@ -202,28 +202,43 @@ fn loaded(sys: &System, steps: u64, repeats: usize) {
         }
     };
     let n = sys.particles.len();
-    let mut rates = [Vec::new(), Vec::new()];
+    // In batches of 50 steps, as the driver steps between force samples (the shear test:
+    // 1e-5 s a sample at ~2e-7 s a step); the stepper chooses its pool per batch.
+    const BATCH: u64 = 50;
+    let mut rates = [Vec::new(), Vec::new(), Vec::new()];
+    let mut on_one = Vec::new();
     for _ in 0..repeats {
-        for (k, threads) in [1usize, 2].into_iter().enumerate() {
+        for (k, threads) in [1usize, 2, 2].into_iter().enumerate() {
             let mut s = sys.clone();
             let mut st = Stepper::new(threads).unwrap();
+            if k == 2 {
+                st = st.always_all_threads();
+            }
             let t = Instant::now();
-            st.steps(&mut s, steps).expect("finite");
+            let mut left = steps;
+            while left > 0 {
+                let b = left.min(BATCH);
+                st.steps(&mut s, b).expect("finite");
+                left -= b;
+            }
             rates[k].push(steps as f64 * n as f64 / t.elapsed().as_secs_f64());
+            if k == 1 {
+                on_one.push(st.timers.steps_on_one_thread as f64 / steps as f64);
+            }
         }
     }
     let _ = hog.kill();
     let _ = hog.wait();
-    let (r1, r2) = (
-        common::median(rates[0].clone()),
-        common::median(rates[1].clone()),
-    );
+    let [r1, r2, r2f] = rates.clone().map(common::median);
     println!(
-        "with one core kept busy by another process: 1 thread {r1:.3e}, 2 threads {r2:.3e} particle-steps/s (ratio {:.2}: {}) {} {}",
+        "with one core kept busy by another process: 1 thread {r1:.3e}, 2 threads {r2:.3e} particle-steps/s (ratio {:.2}: {}; {:.0} % of the steps on one thread); 2 threads always both {r2f:.3e} (ratio {:.2}) {} {} {}",
         r2 / r1,
         if r2 > r1 { "2 threads faster" } else { "2 threads NOT faster" },
+        100.0 * common::median(on_one),
+        r2f / r1,
         fmt_rates(&rates[0]),
-        fmt_rates(&rates[1])
+        fmt_rates(&rates[1]),
+        fmt_rates(&rates[2])
     );
 }
 
