@@ -287,7 +287,9 @@ fn scaling(sf: &ScenarioFile) {
         // One system stepped on (1 thread, then 2), so the memory is that of one system and
         // its stepper.
         for (t, threads) in [1usize, 2].into_iter().enumerate() {
-            let mut st = Stepper::new(threads).unwrap();
+            // All threads on every batch (the second batch would otherwise be the stepper's
+            // probe of one thread).
+            let mut st = Stepper::new(threads).unwrap().always_all_threads();
             // A few steps first, so the buffers exist and the bonds are formed.
             st.steps(&mut s, 20).expect("finite");
             let t0 = Instant::now();
