@@ -1,8 +1,8 @@
 //! The DEM in the workbench (`model = "dem"`) end to end on the small stalk: DEM measurements
 //! with a hidden effect (`--synthesize`), a validation that runs the DEM, the run cache (a
-//! second identical validation makes no run), and the model file's refusals. The full
-//! hidden-effect test (ranking of four DEM candidates, the null set) is the bench
-//! `cargo bench --bench dem_workbench`: it takes several minutes.
+//! second identical validation makes no run), the model file's refusals, `[observe]`, and
+//! issue 17's hidden-effect test (the ranking of four DEM candidates, the null set; a few
+//! minutes — the bench `cargo bench --bench dem_workbench` prints the same runs in full).
 
 use crate::util::{fixtures, run_in, text};
 use std::path::Path;
@@ -464,4 +464,127 @@ fn observe_reads_failure_flags_and_face_roughness_from_the_runs_result_columns()
         e.contains("observables") && e.contains("force tests: peak_force_n"),
         "{e}"
     );
+}
+
+/// Issue 17's hidden-effect test on the small stalk (the bench `cargo bench --bench
+/// dem_workbench` prints the same runs in full). "Measurements" are made by the DEM on
+/// packings the model never runs (seeds 101–103) at the four conditions of
+/// fixtures/workbench/conditions.csv (the cut at 10° and 75°, the tensile and the compression
+/// test): once with axial bonds 3× stronger than transverse (`axial_strength` = 3), once with
+/// no change. The workbench starts from the baseline (one free strength factor, two seeds) and
+/// ranks four DEM candidates.
+/// - Hidden axial_strength = 3: `axial_strength` ranks first and is supported; with it χ² is
+///   within the noise (below the χ² distribution's 99th percentile for its dof, the
+///   measurements' only noise being the packings' scatter), and r is within 2 SE of 3.
+/// - Null set: no candidate is supported.
+///
+/// A few minutes on 2 cores (about 300 runs of 1–2 s).
+#[test]
+fn the_workbench_finds_a_hidden_dem_effect_and_none_in_a_null_set() {
+    use statrs::distribution::{ChiSquared, ContinuousCDF};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let wb = fixtures().join("workbench");
+    let model = std::fs::read_to_string(wb.join("dem.toml")).unwrap();
+    let model = ["cut.toml", "tension.toml", "compression.toml"]
+        .iter()
+        .fold(model, |m, f| {
+            m.replace(
+                &format!("\"{f}\""),
+                &format!("\"{}\"", wb.join(f).display()),
+            )
+        });
+    std::fs::write(d.join("dem.toml"), model).unwrap();
+    let cond = wb.join("conditions.csv");
+    let cands = [
+        "axial_strength",
+        "tension_shear_ratio",
+        "layer_strength",
+        "bond_stiffness",
+    ];
+    let validate = |name: &str, hidden: Option<&str>| -> serde_json::Value {
+        let meas = format!("{name}.csv");
+        let mut a = vec![
+            "validate",
+            "--model",
+            "dem.toml",
+            "--synthesize",
+            cond.to_str().unwrap(),
+            "--synth-seeds",
+            "101,102,103",
+            "--synth-out",
+            &meas,
+            "--cache",
+            "cache",
+        ];
+        if let Some(h) = hidden {
+            a.extend(["--hidden", h]);
+        }
+        let o = run_in(d, &a);
+        assert!(o.status.success(), "{}", text(&o));
+        let out = format!("v_{name}");
+        let mut a = vec![
+            "validate",
+            "--model",
+            "dem.toml",
+            "--measured",
+            &meas,
+            "--cache",
+            "cache",
+            "--out",
+            &out,
+            "--no-plots",
+            "--no-history",
+        ];
+        for c in &cands {
+            a.extend(["--candidate", c]);
+        }
+        let o = run_in(d, &a);
+        assert!(o.status.success(), "{}", text(&o));
+        report(&d.join(&out))
+    };
+
+    let r = validate("axial3", Some("axial_strength=3"));
+    let c = &r["candidates"];
+    let ranking = c["ranking"].as_array().unwrap();
+    let names: Vec<&str> = ranking
+        .iter()
+        .map(|k| k["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names.len(), 4, "four candidates ranked: {names:?}");
+    let top = &ranking[0];
+    assert_eq!(top["name"], "axial_strength", "ranking {names:?}");
+    assert_eq!(top["supported"], true, "{top}");
+    let base = r["error"]["overall"]["chi2_dof"].as_f64().unwrap();
+    let (chi2, chi2_dof) = (
+        top["chi2"].as_f64().unwrap(),
+        top["chi2_dof"].as_f64().unwrap(),
+    );
+    let dof = (chi2 / chi2_dof).round();
+    let p99 = ChiSquared::new(dof).unwrap().inverse_cdf(0.99);
+    assert!(
+        chi2 < p99,
+        "with axial_strength: χ² {chi2:.1} on {dof} dof (99th percentile {p99:.1}); base χ²/dof {base:.2}"
+    );
+    assert!(
+        base > 3.0 * chi2_dof,
+        "the base misfits: χ²/dof {base:.2} vs {chi2_dof:.2}"
+    );
+    let rp = top["params"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "r")
+        .expect("the effect's parameter r");
+    let (v, se) = (rp["value"].as_f64().unwrap(), rp["se"].as_f64().unwrap());
+    assert!((v - 3.0).abs() < 2.0 * se, "r = {v:.3} ± {se:.3} against 3");
+
+    let r = validate("null", None);
+    let ranking = r["candidates"]["ranking"].as_array().unwrap();
+    let supported: Vec<String> = ranking
+        .iter()
+        .filter(|k| k["supported"] == true)
+        .map(|k| format!("{} (χ²/dof {})", k["name"], k["chi2_dof"]))
+        .collect();
+    assert!(supported.is_empty(), "null set, supported: {supported:?}");
 }
