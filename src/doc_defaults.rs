@@ -97,7 +97,7 @@ fn documented_defaults_match_default() {
     check(scenario, "ShearConfig", &ex::ShearConfig::default(), 7);
     check(scenario, "OutputConfig", &ex::OutputConfig::default(), 2);
     check(scenario, "BondsConfig", &ex::BondsConfig::default(), 3);
-    check(scenario, "ClampConfig", &ex::ClampConfig::default(), 1);
+    check(scenario, "ClampConfig", &ex::ClampConfig::default(), 2);
     check(
         include_str!("experiment/sweep/slurm.rs"),
         "SlurmOptions",

@@ -359,6 +359,129 @@ vtp = false
     assert_eq!(res["bonds_broken_tensile"], broken);
 }
 
+/// The bar of [`a_bonded_bar_in_tension_is_as_stiff_as_its_chains_and_breaks_at_sigma_times_area`]
+/// (3 × 3 chains of 20 spheres), its clamps of compliance `compliance` m/N (`None`: the key
+/// left out), pulled until it breaks at σc = 1e5 Pa.
+fn bar_scenario(compliance: Option<f64>) -> String {
+    let key = compliance.map_or(String::new(), |c| format!("compliance_m_n = {c:e}\n"));
+    format!(
+        r#"{HEAD}
+{bonds}
+[clamps]
+length_m = 0.8e-3
+ends = "both"
+{key}
+[tension]
+pull_speed_m_s = 0.005
+max_travel_m = 0.4e-3
+stop_after_peak_m = 0.02e-3
+peak_window_m = 0.0
+
+[output]
+force_interval_s = 2.0e-5
+snapshots = 1
+vtp = false
+"#,
+        bonds = bond_class(1.0e5)
+    )
+}
+
+/// The bar between compliant clamps (`clamps.compliance_m_n` = c): each end is a spring of
+/// 1/c shared by its 9·L particles (L layers), so the bar's stiffness is that of its chains
+/// and the two clamp springs in series, within 2 %. By hand, per chain: an end of L spheres,
+/// each anchored by k = 1/(c·9L), bonded to one another by kn, seen from the specimen, is
+/// k_end = k + (kn ∥ (k + (kn ∥ …))) with a ∥ b = ab/(a + b) (the load enters at the inner
+/// layer and reaches the outer ones through the clamp's own bonds); the chain is k_end, the
+/// nz − 2L + 1 free bonds and k_end in series, the bar 9 chains. The same bar on 1 and 2
+/// threads writes the same bytes, and with c = 0 written out it writes the bytes of the
+/// rigid clamps it was before the key existed (the key left out).
+#[test]
+fn a_bonded_bar_between_compliant_clamps_is_its_chains_and_two_clamp_springs_in_series() {
+    let (nx, ny, nz) = (3usize, 3usize, 20usize);
+    let c = 2.0e-4; // m/N: each clamp 5 kN/m, the bar between them 2.1 kN/m
+    let run = |name: &str, compliance: Option<f64>, threads: &str| {
+        let d = tempfile::tempdir().unwrap();
+        write_lattice(d.path(), nx, ny, nz);
+        std::fs::write(d.path().join("bar.toml"), bar_scenario(compliance)).unwrap();
+        let o = util::run_in(
+            d.path(),
+            &[
+                "simulate",
+                "--config",
+                "bar.toml",
+                "--out",
+                "out",
+                "--yes",
+                "--threads",
+                threads,
+            ],
+        );
+        assert!(o.status.success(), "{name}: {}", util::text(&o));
+        let summary: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(d.path().join("out/summary.json")).unwrap())
+                .unwrap();
+        let bytes = |f: &str| std::fs::read(d.path().join("out").join(f)).unwrap();
+        (
+            summary,
+            force_curve(&d.path().join("out/force.csv")),
+            [
+                bytes("force.csv"),
+                bytes("particles.dump"),
+                bytes("broken_bonds.csv"),
+            ],
+        )
+    };
+    let (s, pts, out2) = run("compliant", Some(c), "2");
+    let res = &s["result"];
+    assert_eq!(res["status"]["status"], "completed", "{res}");
+    let fixed = res["particles_fixed"].as_u64().unwrap() as usize;
+    let layers = fixed / (2 * nx * ny);
+    assert_eq!(fixed, 2 * layers * nx * ny);
+    let kn = bond_kn();
+    let k_anchor = 1.0 / (c * (layers * nx * ny) as f64);
+    let series = |a: f64, b: f64| a * b / (a + b);
+    let mut k_end = k_anchor;
+    for _ in 1..layers {
+        k_end = k_anchor + series(kn, k_end);
+    }
+    let free_bonds = (nz - 2 * layers + 1) as f64;
+    let k_chain = 1.0 / (2.0 / k_end + free_bonds / kn);
+    let k_theory = (nx * ny) as f64 * k_chain;
+    let k_rigid = (nx * ny) as f64 * kn / free_bonds;
+    let f_break = (nx * ny) as f64 * 1.0e5 * std::f64::consts::PI * R * R;
+    let elastic: Vec<(f64, f64)> = pts
+        .iter()
+        .copied()
+        .take_while(|p| p.1 < 0.9 * f_break)
+        .filter(|p| p.1 > 0.2 * f_break)
+        .collect();
+    assert!(elastic.len() >= 5, "{elastic:?}");
+    let k = slope(&elastic);
+    let rel = (k - k_theory) / k_theory;
+    // The plain series of the bar and two springs of 1/c, for the record.
+    let k_plain = 1.0 / (1.0 / k_rigid + 2.0 * c);
+    println!(
+        "bar between compliant clamps (c = {c:e} m/N, {layers} layers each): stiffness {k:.2} N/m vs {k_theory:.2} by hand ({:+.2} %; bar and two clamp springs {k_plain:.2}, rigid clamps {k_rigid:.2})",
+        100.0 * rel
+    );
+    assert!(rel.abs() < 0.02, "stiffness {k} vs {k_theory}");
+    assert!(k < 0.6 * k_rigid, "the clamps give: {k} vs rigid {k_rigid}");
+    // It still breaks at the bonds' strength, in tension.
+    let peak = res["peak_force_n"].as_f64().unwrap();
+    assert!(
+        (peak - f_break).abs() < 0.02 * f_break,
+        "peak {peak} vs {f_break}"
+    );
+    // Bitwise the same on one thread.
+    let (_, _, out1) = run("compliant, 1 thread", Some(c), "1");
+    assert!(out1 == out2, "1 and 2 threads differ");
+    // c = 0 is the rigid clamp of before, byte for byte.
+    let (_, _, rigid) = run("rigid", None, "2");
+    let (_, _, zero) = run("c = 0", Some(0.0), "2");
+    assert!(rigid == zero, "c = 0 differs from rigid clamps");
+    assert!(rigid != out2);
+}
+
 /// A tensile test needs both ends clamped.
 #[test]
 fn a_tensile_test_without_two_clamps_is_refused() {

@@ -159,14 +159,33 @@ impl EnergyGuard {
     }
 
     /// The work of the clamps that move (clamped particles with a prescribed velocity, the
-    /// tensile test's pulled end) over `dt_s`, from their forces now, J: a clamp holding a
-    /// particle against the force `f` on it pushes with −f.
+    /// tensile test's pulled end) over `dt_s`, from their forces now, J: a rigid clamp holding
+    /// a particle against the force `f` on it pushes with −f; a compliant clamp's anchor,
+    /// moving at ȧ, does F·ȧ with its spring's force F on the particle (what the spring
+    /// stores is not kinetic energy, so the guard stays a bound).
     pub fn clamp_work(sys: &System, dt_s: f64) -> f64 {
         let p = &sys.particles;
-        (0..p.len())
-            .filter(|&i| p.fixed[i])
-            .map(|i| -p.force[i].dot(p.vel[i]) * dt_s)
-            .sum()
+        let rigid: f64 = if sys.anchors.is_empty() {
+            (0..p.len())
+                .filter(|&i| p.fixed[i])
+                .map(|i| -p.force[i].dot(p.vel[i]) * dt_s)
+                .sum()
+        } else {
+            let mut anchored = vec![false; p.len()];
+            for a in &sys.anchors {
+                anchored[a.particle.idx()] = true;
+            }
+            (0..p.len())
+                .filter(|&i| p.fixed[i] && !anchored[i])
+                .map(|i| -p.force[i].dot(p.vel[i]) * dt_s)
+                .sum()
+        };
+        let anchors: f64 = sys
+            .anchors
+            .iter()
+            .map(|a| a.force_n.dot(a.velocity_m_s) * dt_s)
+            .sum();
+        rigid + anchors
     }
 
     /// `None` while the kinetic energy is within twice `wall_work_j` plus gravity's work since
@@ -176,8 +195,12 @@ impl EnergyGuard {
         let g = sys.params.gravity_m_s2;
         let mut gravity_j = 0.0;
         if g != Vec3::ZERO {
+            let mut anchored = vec![false; p.len()];
+            for a in &sys.anchors {
+                anchored[a.particle.idx()] = true;
+            }
             for i in 0..p.len().min(self.start.len()) {
-                if !p.fixed[i] {
+                if !p.fixed[i] || anchored[i] {
                     gravity_j += p.mass[i] * g.dot(p.pos[i] - self.start[i]);
                 }
             }

@@ -20,6 +20,7 @@ use crate::sim::{
     MaterialEntry, MaterialTable,
 };
 use crate::sim::{read_lammps_data, read_table, FileGeometry};
+use crate::sim::{Anchor, ParticleId};
 use crate::sim::{BandStrength, StalkSpec};
 use crate::sim::{BondFormation, SimParams, System};
 use crate::sim::{Layer, Particles};
@@ -263,6 +264,16 @@ pub struct ClampConfig {
     pub length_m: f64,
     /// Which ends: `both`, `min`, `max`. Default `both`.
     pub ends: ClampEnds,
+    /// Compliance of each clamp, m/N, ≥ 0. Default 0: rigid clamps, whose particles move
+    /// exactly as prescribed. Above 0 each clamp (the min end, the max end, each region; a
+    /// particle belongs to the first of these that holds it) is a spring of total stiffness
+    /// 1/c on all three axes, shared equally by its n particles — each held at its centre by a
+    /// spring k = 1/(c·n) to its initial position (which moves with the clamp, e.g. the
+    /// tensile test's pulled end) with a dashpot 2√(k·m), critical for the particle alone on
+    /// its spring and for the end moving as one body of equal particles — while its rotation
+    /// stays held as a rigid clamp holds it. Particles a geometry file marks `fixed` stay
+    /// rigid.
+    pub compliance_m_n: f64,
     /// `[[clamps.regions]]`: every particle whose centre lies in one of these is clamped too.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub regions: Vec<ClampRegion>,
@@ -348,6 +359,7 @@ impl Default for ClampConfig {
         ClampConfig {
             length_m: 0.0,
             ends: ClampEnds::Both,
+            compliance_m_n: 0.0,
             regions: Vec::new(),
         }
     }
@@ -777,6 +789,7 @@ impl Scenario {
             p.params.validate(&format!("contacts.pairs[{k}].params"))?;
         }
         non_negative("clamps.length_m", self.clamps.length_m)?;
+        non_negative("clamps.compliance_m_n", self.clamps.compliance_m_n)?;
         for (k, r) in self.clamps.regions.iter().enumerate() {
             r.bounds_m(&format!("clamps.regions[{k}]"))?;
         }
@@ -1143,6 +1156,29 @@ pub struct Built {
     pub limits: TimeStepLimits,
 }
 
+/// The anchors of compliant clamps of compliance `c` m/N (none when c = 0: rigid clamps):
+/// each clamp's particles (`clamp_of`) share its stiffness 1/c equally, each with the
+/// dashpot 2√(k·m) (see [`ClampConfig::compliance_m_n`]); in particle order.
+pub fn clamp_anchors(p: &Particles, clamp_of: &[Option<usize>], c: f64) -> Vec<Anchor> {
+    if c <= 0.0 {
+        return Vec::new();
+    }
+    let groups = clamp_of.iter().flatten().max().map_or(0, |g| g + 1);
+    let mut count = vec![0usize; groups];
+    for g in clamp_of.iter().flatten() {
+        count[*g] += 1;
+    }
+    clamp_of
+        .iter()
+        .enumerate()
+        .filter_map(|(i, g)| {
+            let k = 1.0 / (c * count[(*g)?] as f64);
+            let damping = 2.0 * (k * p.mass[i]).sqrt();
+            Some(Anchor::new(ParticleId(i as u32), p.pos[i], k, damping))
+        })
+        .collect()
+}
+
 /// Builds the particles (generated or read), clamps, bonds and extra walls; chooses and checks
 /// the time step. `base` is the folder relative geometry paths start from.
 pub fn build_system(sc: &Scenario, base: &Path) -> Result<Built> {
@@ -1208,7 +1244,11 @@ pub fn build_system(sc: &Scenario, base: &Path) -> Result<Built> {
     if particles.is_empty() {
         return Err(Error::Sim("the scenario has no particles".into()));
     }
-    // Clamps at the ends along Z.
+    // Clamps at the ends along Z, then the regions. `clamp_of`: which clamp holds a particle
+    // (0 the min end, 1 the max end, 2 + k region k; the first that holds it), for the springs
+    // of compliant clamps.
+    let mut clamp_of: Vec<Option<usize>> = vec![None; particles.len()];
+    let file_fixed = particles.fixed.clone();
     if sc.clamps.length_m > 0.0 {
         let (lo, hi) = particles.bounds();
         for i in 0..particles.len() {
@@ -1222,6 +1262,7 @@ pub fn build_system(sc: &Scenario, base: &Path) -> Result<Built> {
             };
             if hold {
                 particles.fixed[i] = true;
+                clamp_of[i] = Some(if at_min { 0 } else { 1 });
             }
         }
     }
@@ -1237,13 +1278,20 @@ pub fn build_system(sc: &Scenario, base: &Path) -> Result<Built> {
                 && x.z <= hi.z
             {
                 particles.fixed[i] = true;
+                clamp_of[i].get_or_insert(2 + k);
             }
+        }
+    }
+    for (g, held) in clamp_of.iter_mut().zip(&file_fixed) {
+        if *held {
+            *g = None;
         }
     }
     let (lo, hi) = particles.bounds();
     let margin = Vec3::new(1.0, 1.0, 1.0) * sc.simulation.domain_margin_m;
     let mut sys = System::new(particles, mats, sc.sim_params(1.0));
     sys.domain = Some((lo - margin, hi + margin));
+    sys.anchors = clamp_anchors(&sys.particles, &clamp_of, sc.clamps.compliance_m_n);
     let formation = sc.formation();
     match file_bonds {
         Some(bonds) => {

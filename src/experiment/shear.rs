@@ -152,7 +152,7 @@ impl Protocol for ForceTest {
         let mut clamp = Vec3::ZERO;
         for i in 0..p.len() {
             if p.fixed[i] {
-                clamp += p.force[i];
+                clamp += sys.clamp_force(crate::sim::ParticleId(i as u32));
             }
         }
         let s = ForceSample {

@@ -13,7 +13,7 @@ use super::driver::{Control, Protocol, RunStats, Schedule};
 use super::scenario::TensionConfig;
 use super::shear::{force_result, ForceSample, RunResult};
 use crate::error::{Error, Result};
-use crate::sim::{Reaction, System, Vec3};
+use crate::sim::{ParticleId, Reaction, System, Vec3};
 
 /// The tensile fixture: the clamps and how the moving one moves.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -39,7 +39,7 @@ pub struct TensionFixture {
 /// Sets up the tensile test on the clamped particles of `sys`: those above the middle of the
 /// clamped ones' z range form the moving clamp and get the pull speed.
 pub fn add_tension_fixture(sys: &mut System, cfg: &TensionConfig) -> Result<TensionFixture> {
-    let p = &mut sys.particles;
+    let p = &sys.particles;
     let clamped: Vec<usize> = (0..p.len()).filter(|&i| p.fixed[i]).collect();
     // The two clamps are the clamped particles on either side of the widest gap in z between
     // clamped particles, and that gap must hold free particles (the specimen).
@@ -81,15 +81,17 @@ pub fn add_tension_fixture(sys: &mut System, cfg: &TensionConfig) -> Result<Tens
         .iter()
         .map(|&i| p.pos[i].z)
         .fold(f64::INFINITY, f64::min);
+    let gauge = bottom_high - top_low;
+    // A compliant clamp moves its anchors; the particles follow through the springs.
     for &i in &high {
-        p.vel[i] = Vec3::new(0.0, 0.0, cfg.pull_speed_m_s);
-        p.omega[i] = Vec3::ZERO;
+        sys.move_clamp(
+            ParticleId(i as u32),
+            Vec3::new(0.0, 0.0, cfg.pull_speed_m_s),
+        );
     }
     for &i in &low {
-        p.vel[i] = Vec3::ZERO;
-        p.omega[i] = Vec3::ZERO;
+        sys.move_clamp(ParticleId(i as u32), Vec3::ZERO);
     }
-    let gauge = bottom_high - top_low;
     Ok(TensionFixture {
         split_z_m: split,
         speed_m_s: cfg.pull_speed_m_s,
@@ -132,14 +134,16 @@ impl Protocol for TensionTest {
         let f = self.fixture;
         let p = &sys.particles;
         let travel = f.speed_m_s * sys.time_s;
-        // The specimen pulls the moving clamp back (−Z): that pull is the test's force.
+        // The specimen pulls the moving clamp back (−Z): that pull is the test's force (on a
+        // compliant clamp, the pull on its anchor springs: what the load cell reads).
         let mut moving = Vec3::ZERO;
         let mut all = Vec3::ZERO;
         for i in 0..p.len() {
             if p.fixed[i] {
-                all += p.force[i];
+                let fc = sys.clamp_force(ParticleId(i as u32));
+                all += fc;
                 if p.pos[i].z > f.split_z_m {
-                    moving += p.force[i];
+                    moving += fc;
                 }
             }
         }

@@ -1,6 +1,6 @@
 //! The bonded-particle DEM engine: particles and materials, neighbour lists, Hertz–Mindlin (no
 //! slip) or linear contacts, Potyondy & Cundall (2004) parallel bonds, triangle-mesh walls with
-//! prescribed motion, clamped particles, the staged step (neighbours → contacts → bonds → tools →
+//! prescribed motion, clamped particles (rigid, or compliant: held by anchor springs), the staged step (neighbours → contacts → bonds → tools →
 //! integrate, [`Stepper::step`]) with a Rayleigh/bond-network time-step guard, snapshot outputs,
 //! the stalk generator and geometry read from files.
 //!
@@ -8,6 +8,7 @@
 //! on it — scenario files, the test protocols and their one driver, the cut, sweeps and
 //! calibration — lives in [`crate::experiment`]. All state is plain data in a [`System`].
 
+mod anchor;
 mod bond;
 mod contact;
 mod geometry;
@@ -24,6 +25,7 @@ mod timestep;
 mod vec3;
 mod wall;
 
+pub use anchor::{anchor_index, Anchor, NO_ANCHOR};
 pub use bond::{
     axial_factor, axial_weight, bond_energy, bond_section, bond_stiffness, bond_update,
     update_bonds, BondEnds, BondLink, BondOutput, BondParticles, BondState, Bonds, BreakCriterion,

@@ -3,7 +3,8 @@
 //!
 //! Parallel and deterministic: every pair, bond and particle–wall contact is evaluated on its
 //! own into a buffer slot (work split in fixed-size chunks), and each particle then sums its
-//! contributions in a fixed order (pairs, then bonds, then walls, each in ascending index). No
+//! contributions in a fixed order (pairs, then bonds, then walls, each in ascending index, then
+//! its anchor spring if a compliant clamp holds it). No
 //! floating-point sum depends on how the work was scheduled, so results are bitwise identical
 //! for any thread count.
 
@@ -11,6 +12,7 @@ use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
+use super::anchor::{anchor_index, NO_ANCHOR};
 use super::bond::{update_bonds, BondLink, BondParticles, BondState, BrokenBond};
 use super::contact::{contact_force, ContactInput};
 use super::ids::{BondId, ParticleId, WallId};
@@ -135,6 +137,10 @@ pub struct Stepper {
     torque_new: Vec<Vec3>,
     vel_new: Vec<Vec3>,
     omega_new: Vec<Vec3>,
+    /// Per particle, its anchor in `System::anchors` (`NO_ANCHOR`: none).
+    anchor_of: Vec<u32>,
+    /// Each anchor's force of this step.
+    anchor_force: Vec<Vec3>,
     bad: Vec<bool>,
     built: bool,
     /// Time spent per stage since creation.
@@ -167,6 +173,8 @@ impl Stepper {
             torque_new: Vec::new(),
             vel_new: Vec::new(),
             omega_new: Vec::new(),
+            anchor_of: Vec::new(),
+            anchor_force: Vec::new(),
             bad: Vec::new(),
             built: false,
             timers: StageTimers::default(),
@@ -201,9 +209,11 @@ impl Stepper {
         let n = sys.particles.len();
 
         // Integrate, first half of velocity Verlet: v(t+½dt) = v(t) + a(t)·½dt, then
-        // x(t+dt) = x(t) + v(t+½dt)·dt. Clamped particles keep their prescribed velocity.
+        // x(t+dt) = x(t) + v(t+½dt)·dt. Clamped particles keep their prescribed velocity
+        // (those of a compliant clamp, their rotation only).
         let t0 = Instant::now();
-        let moved_far = predict(sys, dt);
+        anchor_index(&sys.anchors, n, &mut self.anchor_of);
+        let moved_far = predict(sys, dt, &self.anchor_of);
         sys.time_s += dt;
         sys.steps += 1;
         let t1 = Instant::now();
@@ -579,6 +589,14 @@ impl Stepper {
         let g = sys.params.gravity_m_s2;
         let alpha = sys.params.local_damping;
         let half = 0.5 * dt;
+        // Anchor springs at x(t+dt), their dashpots at v(t+½dt) (as the contacts' and bonds').
+        self.anchor_force.clear();
+        for a in &sys.anchors {
+            let i = a.particle.idx();
+            self.anchor_force
+                .push(a.force(sys.particles.pos[i], sys.particles.vel[i], sys.time_s));
+        }
+        let (anchor_of, anchor_force) = (&self.anchor_of, &self.anchor_force);
         let (pair_out, pair_active, bond_out, wall_out) = (
             &self.pair_out,
             &self.pair_active,
@@ -611,7 +629,7 @@ impl Stepper {
                     let i = c * PARTICLE_CHUNK + k;
                     vs[k] = vel[i];
                     ws_[k] = omega[i];
-                    // Sum in a fixed order: pairs, bonds, walls, each by ascending index.
+                    // Sum in a fixed order: pairs, bonds, walls, each by ascending index, anchor.
                     let mut f = ext[i] + g * mass[i];
                     let mut t = Vec3::ZERO;
                     // Entry e = 2·index + role; role 1 (second particle) takes −f.
@@ -633,6 +651,10 @@ impl Stepper {
                         f += o.f;
                         t += o.t;
                     }
+                    let anchor = anchor_of[i];
+                    if anchor != NO_ANCHOR {
+                        f += anchor_force[anchor as usize];
+                    }
                     if !fixed[i] {
                         if alpha > 0.0 {
                             // Cundall local damping: each component loses α|F| against its velocity.
@@ -642,6 +664,12 @@ impl Stepper {
                         // Second half-kick: v(t+dt) = v(t+½dt) + a(t+dt)·½dt.
                         vs[k] += f * (half / mass[i]);
                         ws_[k] += t * (half / inertia[i]);
+                    } else if anchor != NO_ANCHOR {
+                        // A compliant clamp's particle: free in translation, rotation held.
+                        if alpha > 0.0 {
+                            f = local_damp(f, vs[k], alpha);
+                        }
+                        vs[k] += f * (half / mass[i]);
                     }
                     if !(f.is_finite()
                         && t.is_finite()
@@ -674,7 +702,7 @@ impl Stepper {
                 particles: ids,
             };
             // Undo this step's drift: back to the last good state (to rounding).
-            unpredict(sys, dt);
+            unpredict(sys, dt, &self.anchor_of);
             sys.time_s -= dt;
             sys.steps -= 1;
             return Err(err);
@@ -683,6 +711,9 @@ impl Stepper {
         std::mem::swap(&mut p.torque, &mut self.torque_new);
         std::mem::swap(&mut p.vel, &mut self.vel_new);
         std::mem::swap(&mut p.omega, &mut self.omega_new);
+        for (a, f) in sys.anchors.iter_mut().zip(&self.anchor_force) {
+            a.force_n = *f;
+        }
         Ok(())
     }
 }
@@ -832,8 +863,9 @@ fn sign(v: f64) -> f64 {
 }
 
 /// First half of velocity Verlet; returns true when some particle is now more than half the
-/// skin away from where it was at the last pair-list build.
-fn predict(sys: &mut System, dt: f64) -> bool {
+/// skin away from where it was at the last pair-list build. `anchor_of`: each particle's
+/// anchor (a compliant clamp's particle moves under its forces, its rotation held).
+fn predict(sys: &mut System, dt: f64, anchor_of: &[u32]) -> bool {
     let half = 0.5 * dt;
     let lim = 0.25 * sys.params.skin_m * sys.params.skin_m;
     let p = &mut sys.particles;
@@ -853,6 +885,8 @@ fn predict(sys: &mut System, dt: f64) -> bool {
                 if !fixed[i] {
                     vs[k] += force[i] * (half / mass[i]);
                     ws[k] += torque[i] * (half / inertia[i]);
+                } else if anchor_of[i] != NO_ANCHOR {
+                    vs[k] += force[i] * (half / mass[i]);
                 }
                 xs[k] += vs[k] * dt;
                 far |= have_ref && (xs[k] - refs[i]).norm2() > lim;
@@ -863,7 +897,7 @@ fn predict(sys: &mut System, dt: f64) -> bool {
 }
 
 /// Undoes [`predict`] (to rounding) after a failed step.
-fn unpredict(sys: &mut System, dt: f64) {
+fn unpredict(sys: &mut System, dt: f64, anchor_of: &[u32]) {
     let half = 0.5 * dt;
     let p = &mut sys.particles;
     for i in 0..p.len() {
@@ -871,6 +905,8 @@ fn unpredict(sys: &mut System, dt: f64) {
         if !p.fixed[i] {
             p.vel[i] -= p.force[i] * (half / p.mass[i]);
             p.omega[i] -= p.torque[i] * (half / p.inertia[i]);
+        } else if anchor_of[i] != NO_ANCHOR {
+            p.vel[i] -= p.force[i] * (half / p.mass[i]);
         }
     }
 }

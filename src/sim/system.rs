@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::anchor::Anchor;
 use super::bond::{
     axial_weight, bond_energy, bond_section, BondLink, Bonds, BreakCriterion, BrokenBond,
 };
@@ -116,6 +117,10 @@ pub struct System {
     pub domain: Option<(Vec3, Vec3)>,
     /// Particles frozen on leaving the domain, in order.
     pub lost: Vec<ParticleId>,
+    /// Compliant clamps: clamped (`fixed`) particles held by a spring to an anchor point
+    /// instead of rigidly, at most one per particle (see [`Anchor`]). Empty: every clamp is
+    /// rigid.
+    pub anchors: Vec<Anchor>,
     /// Simulated time, s.
     pub time_s: f64,
     /// Steps taken.
@@ -137,6 +142,7 @@ impl System {
             broken: Vec::new(),
             domain: None,
             lost: Vec::new(),
+            anchors: Vec::new(),
             time_s: 0.0,
             steps: 0,
         }
@@ -228,6 +234,32 @@ impl System {
             kinetic_j: p.kinetic_energy(),
             bond_j,
             contact_j,
+        }
+    }
+
+    /// The anchor holding particle `i`, if it is held by a compliant clamp.
+    pub fn anchor_of(&self, i: ParticleId) -> Option<&Anchor> {
+        self.anchors.iter().find(|a| a.particle == i)
+    }
+
+    /// The force clamped particle `i` puts on its clamp, N: on a rigid clamp the sum of the
+    /// forces on it (the clamp holds it against them), on a compliant one the pull on its
+    /// anchor spring (minus the spring's force on it).
+    pub fn clamp_force(&self, i: ParticleId) -> Vec3 {
+        match self.anchor_of(i) {
+            Some(a) => -a.force_n,
+            None => self.particles.force[i.idx()],
+        }
+    }
+
+    /// Moves clamped particle `i` at the prescribed velocity `v` from now on, not turning: a
+    /// rigid clamp moves the particle itself, a compliant one its anchor point.
+    pub fn move_clamp(&mut self, i: ParticleId, v: Vec3) {
+        let t = self.time_s;
+        self.particles.vel[i.idx()] = v;
+        self.particles.omega[i.idx()] = Vec3::ZERO;
+        if let Some(a) = self.anchors.iter_mut().find(|a| a.particle == i) {
+            a.set_velocity(v, t);
         }
     }
 

@@ -4,7 +4,8 @@
 //! Rayleigh (EDEM; Li et al. 2005): T_R = πr√(ρ/G) / (0.1631ν + 0.8766). Bonds: velocity
 //! Verlet is stable for ω·dt < 2 (ω·dt < 2(√(1+ζ²) − ζ) with damping ratio ζ); the highest
 //! frequency ω of the bond network is found by power iteration on its mass-normalised
-//! stiffness matrix (translation and rotation, the linearised parallel-bond law), with 2 %
+//! stiffness matrix (translation and rotation, the linearised parallel-bond law, and the
+//! anchor springs of compliant clamps on their particles' translation), with 2 %
 //! margin, times (1 + α) for Cundall local damping. Contacts: the linear law's stiffness, or
 //! the Hertz–Mindlin law's at a reference overlap — its stiffness grows as √δ, so a step stable
 //! for the bonded network at rest can go unstable under load, when the contacts are pressed
@@ -90,8 +91,11 @@ pub fn time_step_limits_at(sys: &System, reference_overlap: f64) -> TimeStepLimi
     // dashpots (when on); local damping stiffens a mode by up to (1 + α).
     let (lambda, zeta_mode) = bond_network_top_mode(sys);
     let w = ((1.0 + sys.params.local_damping) * lambda * 1.02).sqrt();
+    // The anchors' dashpots act whether or not the bonds' do.
     let zb = if sys.params.viscous_damping {
         zeta_mode.max(zeta)
+    } else if !sys.anchors.is_empty() {
+        zeta_mode
     } else {
         0.0
     };
@@ -186,20 +190,25 @@ pub fn check_time_step(dt_s: f64, limits: &TimeStepLimits) -> Result<()> {
     Ok(())
 }
 
-/// Applies M^-1/2 A M^-1/2 to `y` for the bond network, where A is the stiffness matrix
-/// (`coef` = the four stiffnesses) or the dashpot matrix (`coef` = the four dashpot constants).
+/// Applies M^-1/2 A M^-1/2 to `y` for the bond network and the anchor springs, where A is the
+/// stiffness matrix or (`damping`) the dashpot matrix; the bonds' dashpots count only with
+/// `bond_dashpots` (the anchors' always). `anchor[i]`: the (stiffness, dashpot) of particle
+/// i's anchor; a clamped particle without one is held.
+#[allow(clippy::too_many_arguments)]
 fn network_apply(
     sys: &System,
     sm: &[f64],
     si: &[f64],
+    anchor: &[Option<(f64, f64)>],
     y: &[[Vec3; 2]],
     out: &mut [[Vec3; 2]],
     damping: bool,
+    bond_dashpots: bool,
 ) {
     let p = &sys.particles;
     out.iter_mut().for_each(|o| *o = [Vec3::ZERO; 2]);
     for (l, s) in sys.bonds.links.iter().zip(&sys.bonds.state) {
-        if !s.intact {
+        if !s.intact || (damping && !bond_dashpots) {
             continue;
         }
         let (i, j) = (l.i as usize, l.j as usize);
@@ -238,7 +247,12 @@ fn network_apply(
         out[j][1] -= nf * aj - m;
     }
     for i in 0..p.len() {
-        if p.fixed[i] {
+        if let Some((k, c)) = anchor[i] {
+            // Translation on its anchor spring; rotation held.
+            let a = if damping { c } else { k };
+            out[i][0] = (out[i][0] + y[i][0] * (a / sm[i])) * (1.0 / sm[i]);
+            out[i][1] = Vec3::ZERO;
+        } else if p.fixed[i] {
             out[i] = [Vec3::ZERO; 2];
         } else {
             out[i][0] = out[i][0] * (1.0 / sm[i]);
@@ -247,14 +261,19 @@ fn network_apply(
     }
 }
 
-/// The largest eigenvalue λ of M^-1/2 K M^-1/2 of the intact bonds (clamped particles held),
-/// rad²/s², and the damping ratio of its mode; power iteration from a fixed start, so the
-/// result is deterministic.
+/// The largest eigenvalue λ of M^-1/2 K M^-1/2 of the intact bonds and the anchor springs
+/// (rigidly clamped particles held, anchored ones free in translation), rad²/s², and the
+/// damping ratio of its mode (the bonds' dashpots when `viscous_damping` is on, the anchors'
+/// always); power iteration from a fixed start, so the result is deterministic.
 fn bond_network_top_mode(sys: &System) -> (f64, f64) {
     let p = &sys.particles;
     let n = p.len();
-    if sys.bonds.is_empty() {
+    if sys.bonds.is_empty() && sys.anchors.is_empty() {
         return (0.0, 0.0);
+    }
+    let mut anchor: Vec<Option<(f64, f64)>> = vec![None; n];
+    for a in &sys.anchors {
+        anchor[a.particle.idx()] = Some((a.stiffness_n_m, a.damping_n_s_m));
     }
     let sm: Vec<f64> = p.mass.iter().map(|m| m.sqrt()).collect();
     let si: Vec<f64> = p.inertia.iter().map(|m| m.sqrt()).collect();
@@ -266,7 +285,9 @@ fn bond_network_top_mode(sys: &System) -> (f64, f64) {
                     / (1u64 << 53) as f64)
                     - 0.5
             };
-            if p.fixed[i] {
+            if anchor[i].is_some() {
+                [Vec3::new(h(0), h(1), h(2)), Vec3::ZERO]
+            } else if p.fixed[i] {
                 [Vec3::ZERO; 2]
             } else {
                 [Vec3::new(h(0), h(1), h(2)), Vec3::new(h(3), h(4), h(5))]
@@ -300,14 +321,57 @@ fn bond_network_top_mode(sys: &System) -> (f64, f64) {
         if !normalise(&mut y) {
             return (0.0, 0.0);
         }
-        network_apply(sys, &sm, &si, &y, &mut out, false);
+        network_apply(sys, &sm, &si, &anchor, &y, &mut out, false, false);
         lambda = dot(&out, &y);
         std::mem::swap(&mut y, &mut out);
     }
     if !normalise(&mut y) || lambda <= 0.0 {
         return (lambda.max(0.0), 0.0);
     }
-    network_apply(sys, &sm, &si, &y, &mut out, true);
+    let bond_dashpots = sys.params.viscous_damping;
+    network_apply(sys, &sm, &si, &anchor, &y, &mut out, true, bond_dashpots);
     let zeta = dot(&out, &y) / (2.0 * lambda.sqrt());
     (lambda, zeta.max(0.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::{
+        Anchor, BondParams, Material, MaterialTable, ParticleId, Particles, SimParams,
+    };
+
+    /// One clamped sphere on an anchor spring k with the dashpot 2√(km) (damping ratio 1), no
+    /// bonds: the critical step is that of the spring, 2(√2 − 1)/ω with ω² = 1.02 k/m (the
+    /// 2 % margin), whether or not the bonds' dashpots are on.
+    #[test]
+    fn an_anchor_spring_sets_the_step_of_its_particle() {
+        let mut p = Particles::default();
+        p.push(1, Vec3::ZERO, 2.5e-4, 1000.0, 0);
+        p.fixed[0] = true;
+        let m = p.mass[0];
+        let mats = MaterialTable::new(vec![Material::default(); 4], [BondParams::default(); 3]);
+        for viscous in [true, false] {
+            let params = SimParams {
+                viscous_damping: viscous,
+                ..SimParams::default()
+            };
+            let mut sys = System::new(p.clone(), mats.clone(), params);
+            // Rigidly clamped and alone: no limit from the network.
+            assert_eq!(time_step_limits(&sys).bond_s, f64::INFINITY);
+            let k = 1.0e3;
+            sys.anchors = vec![Anchor::new(
+                ParticleId(0),
+                Vec3::ZERO,
+                k,
+                2.0 * (k * m).sqrt(),
+            )];
+            let lim = time_step_limits(&sys).bond_s;
+            let expect = 2.0 * (2f64.sqrt() - 1.0) / (1.02 * k / m).sqrt();
+            assert!(
+                (lim - expect).abs() < 1e-9 * expect,
+                "{viscous}: {lim} vs {expect}"
+            );
+        }
+    }
 }

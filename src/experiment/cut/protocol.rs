@@ -174,10 +174,9 @@ impl Protocol for CutTest {
         let power = -(r.force.dot(v) + r.torque.dot(om));
         self.energy_j += power * (t - self.last_t);
         self.last_t = t;
-        let p = &sys.particles;
         let mut clamp = Vec3::ZERO;
         for &i in self.clamp_lo.iter().chain(&self.clamp_hi) {
-            clamp += p.force[i];
+            clamp += sys.clamp_force(crate::sim::ParticleId(i as u32));
         }
         let joined = fracture::joined(sys, &self.clamp_lo, &self.clamp_hi);
         if !joined && self.separated_at.is_none() {
@@ -222,7 +221,7 @@ impl Protocol for CutTest {
             contacts: r.contacts,
             clamp_force_n: clamp.to_array(),
             bonds_broken: sys.broken.len(),
-            kinetic_energy_j: p.kinetic_energy(),
+            kinetic_energy_j: sys.particles.kinetic_energy(),
             separated: !joined,
         });
         Control::Continue
