@@ -112,9 +112,9 @@ fn documented_defaults_match_default() {
         tool,
         "ModularTool",
         &ex::cut::tool::ModularTool::default(),
-        14,
+        15,
     );
-    check(tool, "DiscTool", &ex::cut::tool::DiscTool::default(), 6);
+    check(tool, "DiscTool", &ex::cut::tool::DiscTool::default(), 7);
     // The section pipeline's stages (their flags' defaults are checked against these in
     // `cli::score`).
     check(

@@ -16,6 +16,13 @@
 //! slices and pushes the stalk outward (the radial force). The edge is sharpened by a single
 //! bevel of wedge angle β on the top face (the lower face, which passes over the retained
 //! stubble, is flat). The trailing edge is the leading spiral turned back by the chord.
+//!
+//! Edge radius (`edge_radius_m` = ρ, both parametric tools): the wedge's apex is replaced by
+//! the circular arc of radius ρ tangent to the lower face and to the bevel — its axis is the
+//! edge moved back by ρ/tan(β/2) and up by ρ, it spans π − β and is made of
+//! ⌈(π − β)/15°⌉ facets (one per at most 15° of arc: the facets' chords stay within
+//! ρ(1 − cos 7.5°) < 0.9 % of ρ of the arc). The faces keep their places, so the rounded edge
+//! lies ρ(1/tan(β/2) − 1) behind the sharp one. ρ = 0 is the sharp edge, the mesh unchanged.
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -58,6 +65,10 @@ pub struct ModularTool {
     /// Wedge angle β of the edge's single top bevel, degrees, 5 ≤ β ≤ 90 (90: a square edge).
     /// Default 30.
     pub bevel_angle_deg: f64,
+    /// Edge radius ρ: the cutting edge rounded by an arc of radius ρ tangent to the lower face
+    /// and the bevel (see the module doc), m, 0 ≤ ρ ≤ 0.9 t/(1 + cos β) (the arc ends on the
+    /// bevel below the top face). Default 0 (a sharp edge).
+    pub edge_radius_m: f64,
     /// Blade thickness, m. Default 1.0e-3.
     pub blade_thickness_m: f64,
     /// Exposed blade width along the radius, from the U-frame to the tip circle, m.
@@ -91,6 +102,7 @@ impl Default for ModularTool {
             diameter_m: 0.15,
             blade_angle_deg: 30.0,
             bevel_angle_deg: 30.0,
+            edge_radius_m: 0.0,
             blade_thickness_m: 1.0e-3,
             blade_width_m: 20e-3,
             blade_chord_m: 12e-3,
@@ -117,6 +129,10 @@ pub struct DiscTool {
     pub thickness_m: f64,
     /// Wedge angle of the rim's top bevel, degrees, 5 ≤ β ≤ 90. Default 30.
     pub bevel_angle_deg: f64,
+    /// Edge radius ρ of the rim: its apex rounded by an arc of radius ρ tangent to the lower
+    /// face and the bevel (see the module doc), m, 0 ≤ ρ ≤ 0.9 t/(1 + cos β). Default 0 (a
+    /// sharp rim).
+    pub edge_radius_m: f64,
     /// Height of the disc's lower face above the ground (the stalk's root end), m.
     /// Default 12.5e-3.
     pub tip_clearance_m: f64,
@@ -132,6 +148,7 @@ impl Default for DiscTool {
             diameter_m: 0.15,
             thickness_m: 1.0e-3,
             bevel_angle_deg: 30.0,
+            edge_radius_m: 0.0,
             tip_clearance_m: 12.5e-3,
             hub_radius_m: 20e-3,
             segments: 360,
@@ -326,6 +343,62 @@ fn bevel_ok(key: &str, b: f64) -> Result<()> {
     }
 }
 
+/// The largest arc of degrees an edge facet spans (the facet count rule of the rounded edge).
+pub const EDGE_FACET_DEG: f64 = 15.0;
+
+/// The rounded edge of a wedge of angle `beta_deg` (lower face z = 0 and a bevel rising at β,
+/// apex at the origin) with radius `rho`, in the plane across the edge: (u, z) with u the
+/// distance behind the sharp apex. Points from the tangent point on the lower face round the
+/// front to the tangent point on the bevel, ⌈(180° − β)/15°⌉ facets; `[(0, 0)]` (the apex)
+/// for ρ = 0.
+pub fn rounded_edge(beta_deg: f64, rho: f64) -> Vec<(f64, f64)> {
+    if rho <= 0.0 {
+        return vec![(0.0, 0.0)];
+    }
+    let beta = beta_deg.to_radians();
+    let span = std::f64::consts::PI - beta;
+    let n = edge_facets(beta_deg);
+    let uc = rho / (0.5 * beta).tan();
+    (0..=n)
+        .map(|j| {
+            // From straight below the arc's axis (3π/2) back to the bevel's normal (π/2 + β).
+            let phi = 1.5 * std::f64::consts::PI - span * j as f64 / n as f64;
+            (uc + rho * phi.cos(), rho + rho * phi.sin())
+        })
+        .collect()
+}
+
+/// The facets of a rounded edge of wedge angle `beta_deg`: one per at most
+/// [`EDGE_FACET_DEG`] of its arc of 180° − β.
+pub fn edge_facets(beta_deg: f64) -> usize {
+    (((180.0 - beta_deg) / EDGE_FACET_DEG).ceil() as usize).max(1)
+}
+
+/// How far behind the sharp apex the rounded edge leaves the lower face, ρ/tan(β/2), m.
+pub fn edge_setback_m(beta_deg: f64, rho: f64) -> f64 {
+    if rho <= 0.0 {
+        0.0
+    } else {
+        rho / (0.5 * beta_deg.to_radians()).tan()
+    }
+}
+
+/// Checks an edge radius against its blade: ≥ 0, and the arc must end on the bevel below the
+/// top face with room to spare, ρ(1 + cos β) ≤ 0.9 t.
+fn edge_radius_ok(rho: f64, thickness_m: f64, beta_deg: f64) -> Result<()> {
+    finite_nonneg("tool.edge_radius_m", rho)?;
+    let max = 0.9 * thickness_m / (1.0 + beta_deg.to_radians().cos());
+    if rho > max {
+        return Err(Error::param(
+            "tool.edge_radius_m",
+            format!(
+                "{rho} m is too large for a {thickness_m} m blade with a {beta_deg}° bevel: the arc must end on the bevel below the top face, ρ ≤ 0.9 t/(1 + cos β) = {max:.4e} m"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 impl ModularTool {
     /// Inner radius of the exposed blade, m.
     pub fn exposed_inner_radius_m(&self) -> f64 {
@@ -358,6 +431,11 @@ impl ModularTool {
         }
         bevel_ok("tool.bevel_angle_deg", self.bevel_angle_deg)?;
         finite_pos("tool.blade_thickness_m", self.blade_thickness_m)?;
+        edge_radius_ok(
+            self.edge_radius_m,
+            self.blade_thickness_m,
+            self.bevel_angle_deg,
+        )?;
         finite_pos("tool.blade_width_m", self.blade_width_m)?;
         finite_pos("tool.blade_chord_m", self.blade_chord_m)?;
         finite_nonneg("tool.tip_clearance_m", self.tip_clearance_m)?;
@@ -385,8 +463,12 @@ impl ModularTool {
                 ),
             ));
         }
-        // The top face must keep some width behind the bevel at the narrowest station.
-        let along = self.bevel_width_m() / a.to_radians().cos();
+        // The top face must keep some width behind the bevel (and the lower face behind the
+        // rounded edge) at the narrowest station.
+        let behind = self
+            .bevel_width_m()
+            .max(edge_setback_m(self.bevel_angle_deg, self.edge_radius_m));
+        let along = behind / a.to_radians().cos();
         let narrowest = self.blade_chord_m * r_lo / self.mid_radius_m();
         if along >= 0.9 * narrowest {
             return Err(Error::param(
@@ -424,22 +506,32 @@ impl ModularTool {
         let bevel_angle_at =
             |r: f64| self.bevel_width_m() / self.blade_angle_deg.to_radians().cos() / r;
         let n = self.edge_segments;
+        let edge = rounded_edge(self.bevel_angle_deg, self.edge_radius_m);
+        let cos_a = self.blade_angle_deg.to_radians().cos();
         for k in 0..self.blades {
             let phi = 2.0 * std::f64::consts::PI * k as f64 / self.blades as f64;
             let polar =
                 |r: f64, th: f64, z: f64| Vec3::new(r * (th + phi).cos(), r * (th + phi).sin(), z);
-            // The blade: sections at radial stations, each (leading bottom, bevel top,
-            // trailing top, trailing bottom).
+            // The blade: sections at radial stations, each (leading bottom — or the rounded
+            // edge's arc, a distance u behind the edge across it is u/cos α along the
+            // circle —, bevel top, trailing top, trailing bottom).
             let sections: Vec<Vec<Vec3>> = (0..=n)
                 .map(|i| {
                     let r = r_lo + (r0 - r_lo) * i as f64 / n as f64;
                     let th = self.leading_angle(r);
-                    vec![
-                        polar(r, th, 0.0),
+                    let mut sec: Vec<Vec3> = if self.edge_radius_m > 0.0 {
+                        edge.iter()
+                            .map(|&(u, z)| polar(r, th - u / cos_a / r, z))
+                            .collect()
+                    } else {
+                        vec![polar(r, th, 0.0)]
+                    };
+                    sec.extend([
                         polar(r, th - bevel_angle_at(r), t),
                         polar(r, th - chord_angle, t),
                         polar(r, th - chord_angle, 0.0),
-                    ]
+                    ]);
+                    sec
                 })
                 .collect();
             b.loft(&sections, false);
@@ -497,12 +589,16 @@ impl DiscTool {
         finite_pos("tool.diameter_m", self.diameter_m)?;
         finite_pos("tool.thickness_m", self.thickness_m)?;
         bevel_ok("tool.bevel_angle_deg", self.bevel_angle_deg)?;
+        edge_radius_ok(self.edge_radius_m, self.thickness_m, self.bevel_angle_deg)?;
         finite_nonneg("tool.tip_clearance_m", self.tip_clearance_m)?;
         finite_pos("tool.hub_radius_m", self.hub_radius_m)?;
         if self.segments < 8 || self.segments > 100_000 {
             return Err(Error::param("tool.segments", "must be 8 to 100000"));
         }
-        if 0.5 * self.diameter_m - self.bevel_width_m() <= self.hub_radius_m {
+        let behind = self
+            .bevel_width_m()
+            .max(edge_setback_m(self.bevel_angle_deg, self.edge_radius_m));
+        if 0.5 * self.diameter_m - behind <= self.hub_radius_m {
             return Err(Error::param(
                 "tool.diameter_m",
                 "the disc (less its bevel) must be larger than the hub",
@@ -519,16 +615,20 @@ impl DiscTool {
         let t = self.thickness_m;
         let ri = 0.8 * self.hub_radius_m;
         let n = self.segments;
+        let edge = rounded_edge(self.bevel_angle_deg, self.edge_radius_m);
         let sections: Vec<Vec<Vec3>> = (0..n)
             .map(|k| {
                 let th = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
                 let p = |r: f64, z: f64| Vec3::new(r * th.cos(), r * th.sin(), z);
-                vec![
-                    p(ri, 0.0),
-                    p(r0, 0.0),
-                    p(r0 - self.bevel_width_m(), t),
-                    p(ri, t),
-                ]
+                let mut sec = vec![p(ri, 0.0)];
+                if self.edge_radius_m > 0.0 {
+                    // The rim's rounded edge: u behind the apex is u inward along the radius.
+                    sec.extend(edge.iter().map(|&(u, z)| p(r0 - u, z)));
+                } else {
+                    sec.push(p(r0, 0.0));
+                }
+                sec.extend([p(r0 - self.bevel_width_m(), t), p(ri, t)]);
+                sec
             })
             .collect();
         b.loft(&sections, true);
@@ -819,6 +919,7 @@ pub fn write_stl(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::ContactScratch;
 
     /// Signed volume of a closed mesh (divergence theorem); positive when every triangle faces
     /// outward.
@@ -899,6 +1000,210 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The rounded rim of the disc by hand, in the plane through the axis: the arc's axis is
+    /// the circle r_c = r0 − ρ/tan(β/2), z = ρ; each section's ⌈(180° − β)/15°⌉ + 1 arc
+    /// vertices lie at ρ from it; its ends are tangent to the faces (the lower one straight
+    /// below the axis, the bevel one on the bevel's line and along its normal); the mesh is
+    /// closed; and it lost the volume of revolution of the rounded-off corner (Pappus:
+    /// ρ²(1/tan(β/2) − (π − β)/2) about r ≈ r0, less the facets' sagitta).
+    #[test]
+    fn a_rounded_disc_rim_is_the_arc_tangent_to_both_faces() {
+        for beta in [30.0, 60.0, 90.0] {
+            let rho = 0.1e-3;
+            let sharp = DiscTool {
+                bevel_angle_deg: beta,
+                segments: 720,
+                ..DiscTool::default()
+            };
+            let d = DiscTool {
+                edge_radius_m: rho,
+                ..sharp
+            };
+            let m = d.mesh().unwrap();
+            assert!(m.is_closed(), "{beta}");
+            let (r0, t) = (0.5 * d.diameter_m, d.thickness_m);
+            let b = beta.to_radians();
+            let uc = rho / (0.5 * b).tan();
+            let (rc, zc) = (r0 - uc, rho);
+            let z_top = rho * (1.0 + b.cos());
+            let nf = edge_facets(beta);
+            assert_eq!(nf, ((180.0 - beta) / 15.0_f64).ceil() as usize);
+            let arc: Vec<(f64, f64)> = m
+                .vertices
+                .iter()
+                .map(|v| ((v.x * v.x + v.y * v.y).sqrt(), v.z))
+                .filter(|&(r, z)| r >= rc - 1e-12 && z <= z_top + 1e-12)
+                .collect();
+            assert_eq!(arc.len(), d.segments * (nf + 1), "{beta}");
+            for &(r, z) in &arc {
+                let dist = ((r - rc).powi(2) + (z - zc).powi(2)).sqrt();
+                assert!((dist - rho).abs() < 1e-9 * rho, "{beta}: {dist} vs {rho}");
+            }
+            // Tangent to the lower face: a vertex straight below the axis, on the face.
+            assert!(arc.iter().any(|&(r, z)| (r - rc).abs() < 1e-15 && z == 0.0));
+            // Tangent to the bevel: a vertex on the bevel's line, z = (r0 − r) tan β, and
+            // along its outward normal (−sin β, cos β) in (u, z) seen from the axis.
+            let on_bevel = arc
+                .iter()
+                .find(|&&(_, z)| (z - z_top).abs() < 1e-12 * t)
+                .expect("the bevel's tangent point");
+            let (u, z) = (r0 - on_bevel.0, on_bevel.1);
+            if beta < 90.0 {
+                assert!((z - u * b.tan()).abs() < 1e-9 * t, "{beta}: {u} {z}");
+            } else {
+                assert!(u.abs() < 1e-12, "{beta}: {u}");
+            }
+            assert!((((u - uc) / rho) + b.sin()).abs() < 1e-9, "{beta}");
+            assert!((((z - zc) / rho) - b.cos()).abs() < 1e-9, "{beta}");
+            // The corner's volume of revolution is gone, and the facets' circular segments
+            // (ρ²/2 (Δ − sin Δ) each, Δ the arc of a facet) with it.
+            let span = std::f64::consts::PI - b;
+            let facet = span / nf as f64;
+            let corner = rho * rho * (1.0 / (0.5 * b).tan() - 0.5 * span)
+                + nf as f64 * 0.5 * rho * rho * (facet - facet.sin());
+            let lost = volume(&sharp.mesh().unwrap()) - volume(&m);
+            let expect = 2.0 * std::f64::consts::PI * r0 * corner;
+            assert!(
+                (lost - expect).abs() < 0.01 * expect,
+                "{beta}: lost {lost:e} vs {expect:e}"
+            );
+        }
+        // ρ = 0 (the default) is the sharp rim: four vertices a section, and the hub's rings.
+        let d = DiscTool::default();
+        assert_eq!(d.mesh().unwrap().vertices.len(), 4 * d.segments + 2 * 48);
+    }
+
+    /// A sphere pressed against the rounded rim (centre in a section's plane, on a ray from
+    /// the arc's axis at angle φ across the arc, at ρ + R − δ from it) overlaps it by δ, less at
+    /// most the facets' sagitta ρ(1 − cos(Δ/2)) (Δ the arc per facet) — where a sharp rim would
+    /// reach into it by more than the whole corner.
+    #[test]
+    fn a_sphere_pressed_against_the_rounded_rim_meets_the_arc() {
+        let rho = 0.1e-3;
+        let beta = 30.0_f64;
+        let d = DiscTool {
+            edge_radius_m: rho,
+            bevel_angle_deg: beta,
+            ..DiscTool::default()
+        };
+        let m = d.mesh().unwrap();
+        let sharp = DiscTool {
+            edge_radius_m: 0.0,
+            ..d
+        }
+        .mesh()
+        .unwrap();
+        let b = beta.to_radians();
+        let r0 = 0.5 * d.diameter_m;
+        let uc = rho / (0.5 * b).tan();
+        let span = std::f64::consts::PI - b;
+        let facet = span / edge_facets(beta) as f64;
+        let sagitta = rho * (1.0 - (0.5 * facet).cos());
+        let (radius, delta) = (0.2e-3, 5e-6);
+        let mut scratch = ContactScratch::default();
+        for k in 0..=16 {
+            // Across the arc's open side, from the lower face's normal to the bevel's.
+            let phi = 1.5 * std::f64::consts::PI - span * k as f64 / 16.0;
+            let dist = rho + radius - delta;
+            let (u, z) = (uc + dist * phi.cos(), rho + dist * phi.sin());
+            let p = Vec3::new(r0 - u, 0.0, z);
+            let mut hits = Vec::new();
+            m.sphere_contacts(p, radius, &mut scratch, &mut hits);
+            let ov = hits.iter().map(|h| h.overlap).fold(0.0, f64::max);
+            assert!(
+                ov <= delta + 1e-12 && ov >= delta - sagitta - 1e-12,
+                "φ = {:.1}°: overlap {ov:e} vs δ = {delta:e} (sagitta {sagitta:e})",
+                phi.to_degrees()
+            );
+        }
+        // On the wedge's bisector the sharp apex, ρ/sin(β/2) from the arc's axis, reaches
+        // ρ(1/sin(β/2) − 1) deeper into the same sphere.
+        // (A sphere large enough that its centre lies beyond the apex.)
+        let phi = std::f64::consts::PI + 0.5 * b;
+        let big = 1e-3;
+        let dist = rho + big - delta;
+        let p = Vec3::new(r0 - (uc + dist * phi.cos()), 0.0, rho + dist * phi.sin());
+        let deepest = |mesh: &TriMesh, scratch: &mut ContactScratch| {
+            let mut hits = Vec::new();
+            mesh.sphere_contacts(p, big, scratch, &mut hits);
+            hits.iter().map(|h| h.overlap).fold(0.0, f64::max)
+        };
+        let expect = delta + rho * (1.0 / (0.5 * b).sin() - 1.0);
+        let ovs = deepest(&sharp, &mut scratch);
+        assert!(
+            (ovs - expect).abs() < 1e-9 * expect,
+            "sharp {ovs:e} vs {expect:e}"
+        );
+        let ov = deepest(&m, &mut scratch);
+        assert!((ov - delta).abs() <= sagitta, "rounded {ov:e} vs {delta:e}");
+    }
+
+    /// The modular blade's rounded edge, station by station: across the edge (u = the distance
+    /// along the circle × cos α behind it), each station's arc vertices lie at ρ from the
+    /// arc's axis (u_c = ρ/tan(β/2), z = ρ), its first on the lower face below the axis, its
+    /// last on the bevel; the mesh stays closed. Too large a radius is refused naming the key.
+    #[test]
+    fn a_rounded_modular_edge_is_the_arc_at_every_station() {
+        let rho = 0.08e-3;
+        let t = ModularTool {
+            edge_radius_m: rho,
+            blades: 1,
+            edge_segments: 8,
+            ..ModularTool::default()
+        };
+        let m = t.mesh().unwrap();
+        assert!(m.is_closed());
+        assert!(volume(&m) > 0.0);
+        let b = t.bevel_angle_deg.to_radians();
+        let cos_a = t.blade_angle_deg.to_radians().cos();
+        let uc = rho / (0.5 * b).tan();
+        let nf = edge_facets(t.bevel_angle_deg);
+        let r_lo = t.exposed_inner_radius_m() - t.frame_grip_m;
+        let r0 = 0.5 * t.diameter_m;
+        let mut seen = 0;
+        let station = |r: f64| {
+            let i = ((r - r_lo) / (r0 - r_lo) * t.edge_segments as f64).round();
+            (0.0..=t.edge_segments as f64).contains(&i)
+                && (r - (r_lo + (r0 - r_lo) * i / t.edge_segments as f64)).abs() < 1e-12
+        };
+        for v in &m.vertices {
+            if v.z > rho * (1.0 + b.cos()) + 1e-12 || v.z < 0.0 {
+                continue;
+            }
+            let r = (v.x * v.x + v.y * v.y).sqrt();
+            if !station(r) {
+                continue;
+            }
+            let u = (t.leading_angle(r) - v.y.atan2(v.x)) * r * cos_a;
+            if u > uc + 1e-9 {
+                continue;
+            }
+            let dist = ((u - uc).powi(2) + (v.z - rho).powi(2)).sqrt();
+            assert!((dist - rho).abs() < 1e-6 * rho, "{v:?}: {dist} vs {rho}");
+            seen += 1;
+        }
+        assert_eq!(seen, (t.edge_segments + 1) * (nf + 1));
+        let e = ModularTool {
+            edge_radius_m: 0.6e-3,
+            ..ModularTool::default()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("tool.edge_radius_m") && e.lines().count() == 1,
+            "{e}"
+        );
+        let e = DiscTool {
+            edge_radius_m: -1e-6,
+            ..DiscTool::default()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("tool.edge_radius_m"), "{e}");
     }
 
     #[test]
