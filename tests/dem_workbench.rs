@@ -333,3 +333,72 @@ fn validate_plan_fans_its_runs_out_and_ends_with_the_direct_result() {
         "{\"mine\": 1}\n"
     );
 }
+
+/// The built-in DEM effects of issue 17 act where their keys exist: `blade_edge_radius` sets
+/// `tool.edge_radius_m`, which only a cut's scenario has, so on a model of the cut and the
+/// tensile test it is built in (the tensile test's runs are left as they are) and on the
+/// tensile test alone it is refused, naming the effect and its key (as a search candidate it
+/// is skipped with that reason); `clamp_compliance` sets `clamps.compliance_m_n`, which every
+/// scenario has. Planned, not run (`--plan`: exit 3 with the runs the model needs).
+#[test]
+fn dem_effects_act_on_the_conditions_whose_scenarios_have_their_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("t.csv"), "test,peak_force_n\ntension,6\n").unwrap();
+    std::fs::write(
+        d.join("ct.csv"),
+        "test,blade_angle_deg,peak_force_n\ncut,30,5\ntension,,6\n",
+    )
+    .unwrap();
+    let model = model_file(d, 1, "");
+    let m = model.to_str().unwrap();
+    let validate = |measured: &str, with: &str, plan: &str| {
+        run_in(
+            d,
+            &[
+                "validate",
+                "--model",
+                m,
+                "--measured",
+                measured,
+                "--with",
+                with,
+                "--cache",
+                "c",
+                "--plan",
+                plan,
+                "--sigma-rel",
+                "0.1",
+                "--no-search",
+                "--no-plots",
+            ],
+        )
+    };
+    let e = {
+        let o = validate("t.csv", "blade_edge_radius", "p0.json");
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    assert!(
+        e.contains("dem_effect.blade_edge_radius") && e.contains("tool.edge_radius_m"),
+        "{e}"
+    );
+    let planned = |measured: &str, with: &str, plan: &str| -> serde_json::Value {
+        let o = validate(measured, with, plan);
+        assert_eq!(o.status.code(), Some(3), "{with}: {}", text(&o));
+        serde_json::from_str(&std::fs::read_to_string(d.join(plan)).unwrap()).unwrap()
+    };
+    let p = planned("t.csv", "clamp_compliance", "p1.json");
+    let runs = p["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 1, "{p}");
+    // At its null value: the rigid clamps, the key written as a number.
+    assert_eq!(runs[0]["scenario"]["clamps"]["compliance_m_n"], 0.0);
+    let p = planned("ct.csv", "blade_edge_radius", "p2.json");
+    let runs = p["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2, "{p}");
+    let cut = runs
+        .iter()
+        .find(|r| r["scenario"]["tool"].is_object())
+        .expect("the cut's run");
+    assert_eq!(cut["scenario"]["tool"]["edge_radius_m"], 0.0);
+}

@@ -447,8 +447,12 @@ impl DemModel {
         v
     }
 
-    /// Checks that every key pattern of the parameters and effects matches a numeric key of
-    /// every condition's scenario.
+    /// Checks that every key pattern of the parameters matches a numeric key of every
+    /// condition's scenario, and every pattern of a DEM effect one of at least one: an effect
+    /// acts where its keys exist and leaves the other conditions as they are (a blade's edge
+    /// radius has no meaning in a tensile test), but one that can act on no condition is
+    /// refused (a typo, or a built-in that does not apply: it is then skipped as a
+    /// candidate, with this reason).
     fn check_keys(&self) -> Result<()> {
         for c in &self.prep.conds {
             for p in &self.cfg.params {
@@ -464,18 +468,28 @@ impl DemModel {
                     }
                 }
             }
-            for e in &self.effects {
-                if let EffectKind::Dem(def) = &e.kind {
-                    for (pat, _) in &def.sets {
-                        if matching_keys(&c.value, pat).is_empty() {
-                            return Err(Error::param(
-                                format!("dem_effect.{}", e.name),
-                                format!(
-                                    "`{pat}` matches no numeric key of the scenario of {}",
-                                    c.label
-                                ),
-                            ));
-                        }
+        }
+        for e in &self.effects {
+            if let EffectKind::Dem(def) = &e.kind {
+                for (pat, _) in &def.sets {
+                    let somewhere = self
+                        .prep
+                        .conds
+                        .iter()
+                        .any(|c| !matching_keys(&c.value, pat).is_empty());
+                    if !somewhere && !self.prep.conds.is_empty() {
+                        return Err(Error::param(
+                            format!("dem_effect.{}", e.name),
+                            format!(
+                                "`{pat}` matches no numeric key of the scenario of any condition ({})",
+                                self.prep
+                                    .conds
+                                    .iter()
+                                    .map(|c| c.label.as_str())
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            ),
+                        ));
                     }
                 }
             }

@@ -88,7 +88,11 @@ pub struct DemEffectDef {
     pub sets: Vec<(String, Formula)>,
 }
 
-/// The built-in DEM effects, declared exactly as a user would declare them.
+/// The built-in DEM effects, declared exactly as a user would declare them. Each one's null
+/// value leaves the scenario as it is (a factor of 1; a compliance or an edge radius of 0).
+/// `blade_edge_radius` sets a key only the cuts' scenarios with a parametric tool have: on
+/// the other conditions of a model (a tensile test) it changes nothing, and on a model with
+/// no such scenario it is not a candidate (see `experiment::dem_model`).
 pub const BUILTIN_DEM_EFFECTS: &str = r#"
 [dem_effect.axial_strength]
 description = "tissue is stronger along the stalk axis (fibres): bond strength grows from the transverse value to r times it along the axis (cos² of the bond's angle)"
@@ -119,6 +123,16 @@ params.m = { value = 1, lo = 0.1, hi = 4, unit = "1", description = "factor on t
 description = "the tissue is stiffer or softer than calibrated: every bond stiffness (k̄n, k̄s) × k"
 set = { "bonds.*.normal_stiffness_n_m3" = "value * k", "bonds.*.shear_stiffness_n_m3" = "value * k" }
 params.k = { value = 1, lo = 0.2, hi = 5, unit = "1", description = "factor on the bond stiffnesses" }
+
+[dem_effect.clamp_compliance]
+description = "the clamps give: each end held by a spring of compliance c instead of rigidly"
+set = { "clamps.compliance_m_n" = "c" }
+params.c = { value = 0, lo = 0, hi = 4e-4, unit = "m/N", description = "compliance of each clamp (0: rigid)" }
+
+[dem_effect.blade_edge_radius]
+description = "the blade is not sharp: its cutting edge rounded to radius rho, tangent to both faces"
+set = { "tool.edge_radius_m" = "rho" }
+params.rho = { value = 0, lo = 0, hi = 0.1e-3, unit = "m", description = "edge radius of the blade (0: sharp)" }
 "#;
 
 impl DemConfig {
