@@ -199,8 +199,9 @@ impl EnergyGuard {
             for a in &sys.anchors {
                 anchored[a.particle.idx()] = true;
             }
-            for i in 0..p.len().min(self.start.len()) {
-                if !p.fixed[i] || anchored[i] {
+            let n = p.len().min(self.start.len());
+            for (i, &held) in anchored.iter().enumerate().take(n) {
+                if !p.fixed[i] || held {
                     gravity_j += p.mass[i] * g.dot(p.pos[i] - self.start[i]);
                 }
             }

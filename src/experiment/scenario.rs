@@ -1251,7 +1251,7 @@ pub fn build_system(sc: &Scenario, base: &Path) -> Result<Built> {
     let file_fixed = particles.fixed.clone();
     if sc.clamps.length_m > 0.0 {
         let (lo, hi) = particles.bounds();
-        for i in 0..particles.len() {
+        for (i, g) in clamp_of.iter_mut().enumerate() {
             let z = particles.pos[i].z;
             let at_min = z < lo.z + sc.clamps.length_m;
             let at_max = z > hi.z - sc.clamps.length_m;
@@ -1262,13 +1262,14 @@ pub fn build_system(sc: &Scenario, base: &Path) -> Result<Built> {
             };
             if hold {
                 particles.fixed[i] = true;
-                clamp_of[i] = Some(if at_min { 0 } else { 1 });
+                let max_end = sc.clamps.ends == ClampEnds::Max || !at_min;
+                *g = Some(usize::from(max_end));
             }
         }
     }
     for (k, r) in sc.clamps.regions.iter().enumerate() {
         let (lo, hi) = r.bounds_m(&format!("clamps.regions[{k}]"))?;
-        for i in 0..particles.len() {
+        for (i, g) in clamp_of.iter_mut().enumerate() {
             let x = particles.pos[i];
             if x.x >= lo.x
                 && x.y >= lo.y
@@ -1278,7 +1279,7 @@ pub fn build_system(sc: &Scenario, base: &Path) -> Result<Built> {
                 && x.z <= hi.z
             {
                 particles.fixed[i] = true;
-                clamp_of[i].get_or_insert(2 + k);
+                g.get_or_insert(2 + k);
             }
         }
     }

@@ -900,12 +900,12 @@ fn predict(sys: &mut System, dt: f64, anchor_of: &[u32]) -> bool {
 fn unpredict(sys: &mut System, dt: f64, anchor_of: &[u32]) {
     let half = 0.5 * dt;
     let p = &mut sys.particles;
-    for i in 0..p.len() {
+    for (i, &anchor) in anchor_of.iter().enumerate().take(p.len()) {
         p.pos[i] -= p.vel[i] * dt;
         if !p.fixed[i] {
             p.vel[i] -= p.force[i] * (half / p.mass[i]);
             p.omega[i] -= p.torque[i] * (half / p.inertia[i]);
-        } else if anchor_of[i] != NO_ANCHOR {
+        } else if anchor != NO_ANCHOR {
             p.vel[i] -= p.force[i] * (half / p.mass[i]);
         }
     }
