@@ -426,7 +426,7 @@ fn observe_reads_failure_flags_and_face_roughness_from_the_runs_result_columns()
     assert!(method("h1_tip_breakage").contains("binomial"), "{noise:?}");
     assert!(method("ra_c_px").contains("ra_c_px_sd"), "{noise:?}");
 
-    // A column no run writes, and a face observable of a model whose runs are force tests.
+    // A column no run writes (a typo) is refused, naming the key.
     std::fs::write(d.join("bad.toml"), model("h1_tip_breakage = \"h1_frac\"")).unwrap();
     let e = refused(
         d,
@@ -443,25 +443,6 @@ fn observe_reads_failure_flags_and_face_roughness_from_the_runs_result_columns()
     );
     assert!(
         e.contains("observe.h1_tip_breakage") && e.contains("`h1_frac`"),
-        "{e}"
-    );
-    std::fs::write(d.join("t.csv"), "test,ra_c_px\ntension,3\n").unwrap();
-    std::fs::write(d.join("ok.toml"), model("")).unwrap();
-    let e = refused(
-        d,
-        &[
-            "validate",
-            "--model",
-            "ok.toml",
-            "--measured",
-            "t.csv",
-            "--cache",
-            "cache",
-            "--no-search",
-        ],
-    );
-    assert!(
-        e.contains("observables") && e.contains("force tests: peak_force_n"),
         "{e}"
     );
 }

@@ -447,25 +447,15 @@ impl DemModel {
         v
     }
 
-    /// Checks that every observable's result column is an output of at least one condition's
-    /// test: a cut writes [`cut::RESULT_COLUMNS`], the force tests (bench, tensile,
-    /// compression, shear) their peak force `peak_force_n` (see [`super::sweep::run_one`]). A name
-    /// no run writes would otherwise be a silent gap in every prediction.
+    /// Checks that every observable's result column is an output of some test: a cut writes
+    /// [`cut::RESULT_COLUMNS`], the force tests (bench, tensile, compression, shear) their peak
+    /// force `peak_force_n` (see [`super::sweep::run_one`]). A name no run can write (a typo,
+    /// or a column of another table) would otherwise be a silent gap in every prediction. An
+    /// observable that these conditions' tests do not write (a cut's column on the tensile
+    /// test's rows) is left to the prediction: it has no value there.
     fn check_columns(&self) -> Result<()> {
-        let cut = self
-            .prep
-            .conds
-            .iter()
-            .any(|c| c.value.get("tool").is_some());
-        let force = self
-            .prep
-            .conds
-            .iter()
-            .any(|c| c.value.get("tool").is_none());
         for (o, col) in self.cfg.observables.iter().zip(&self.cfg.columns) {
-            let from_cut = cut && cut::RESULT_COLUMNS.contains(&col.as_str());
-            let from_force = force && col == "peak_force_n";
-            if from_cut || from_force {
+            if col == "peak_force_n" || cut::RESULT_COLUMNS.contains(&col.as_str()) {
                 continue;
             }
             let key = if o == col {
@@ -473,23 +463,20 @@ impl DemModel {
             } else {
                 format!("{}: observe.{o}", self.cfg.path.display())
             };
-            let mut outputs: Vec<&str> = Vec::new();
-            if cut {
-                outputs.extend(cut::RESULT_COLUMNS.iter().filter(|c| {
+            let outputs: Vec<&str> = cut::RESULT_COLUMNS
+                .iter()
+                .copied()
+                .filter(|c| {
                     !matches!(
-                        **c,
+                        *c,
                         "status" | "error" | "ending" | "fracture_mode" | "initiation"
                     )
-                }));
-            }
-            if force {
-                outputs.push("peak_force_n");
-            }
+                })
+                .collect();
             return Err(Error::param(
                 key,
                 format!(
-                    "`{o}` is read from the result column `{col}`, which none of the model's runs writes ({}: {}); map it with `[observe] {o} = \"column\"`",
-                    if cut && force { "cuts and force tests" } else if cut { "cuts" } else { "force tests" },
+                    "`{o}` is read from the result column `{col}`, which no run writes (a cut: {}; a force test: peak_force_n); map it with `[observe] {o} = \"column\"`",
                     outputs.join(", ")
                 ),
             ));
