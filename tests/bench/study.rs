@@ -531,7 +531,9 @@ fn stalk_differences(bend: &Scenario, cut: &Scenario) -> Vec<String> {
 fn sweep_stage(s: &Setup, cal: &Scenario) -> (f64, usize) {
     let scen = s.out.join("scenarios");
     let mut configs = Vec::new();
-    for src in &s.cuts {
+    // The conventional tool's runs are the longest (its rim sweeps the stalk slowly): they go
+    // first, and the short ones fill in around them.
+    for src in s.cuts.iter().rev() {
         let f = ScenarioFile::load(src).expect("a cutting scenario");
         let mut sc = with_strengths(&f.scenario, cal);
         random_packing(&mut sc, 1);
@@ -566,10 +568,10 @@ fn sweep_stage(s: &Setup, cal: &Scenario) -> (f64, usize) {
     let cases = sweep::expand(&configs, &axes).expect("expand");
     let out = s.out.join("sweep");
     println!(
-        "sweep: {} runs ({} angles × {} seeds + the conventional tool × {} seeds), {} at a time, {} thread(s) each; cores {}; load {}; into {}",
+        "sweep: {} runs (the conventional tool × {} seeds, then {} angles × {} seeds), {} at a time, {} thread(s) each; cores {}; load {}; into {}",
         cases.len(),
-        axes[0].values.len(),
         s.seeds,
+        axes[0].values.len(),
         s.seeds,
         s.jobs,
         s.threads,
