@@ -528,7 +528,9 @@ fn stalk_differences(bend: &Scenario, cut: &Scenario) -> Vec<String> {
     d
 }
 
-fn sweep_stage(s: &Setup, cal: &Scenario) -> (f64, usize) {
+/// The sweep's runs and axes, its scenario files (with the calibrated strengths) written to
+/// `scenarios/`.
+fn sweep_plan(s: &Setup, cal: &Scenario) -> (Vec<sweep::Case>, Vec<SweepAxis>) {
     let scen = s.out.join("scenarios");
     let mut configs = Vec::new();
     // The conventional tool's runs are the longest (its rim sweeps the stalk slowly): they go
@@ -566,6 +568,11 @@ fn sweep_stage(s: &Setup, cal: &Scenario) -> (f64, usize) {
             .expect("BENCH_SEEDS"),
     ];
     let cases = sweep::expand(&configs, &axes).expect("expand");
+    (cases, axes)
+}
+
+fn sweep_stage(s: &Setup, cal: &Scenario) -> (f64, usize) {
+    let (cases, axes) = sweep_plan(s, cal);
     let out = s.out.join("sweep");
     println!(
         "sweep: {} runs (the conventional tool × {} seeds, then {} angles × {} seeds), {} at a time, {} thread(s) each; cores {}; load {}; into {}",
@@ -701,8 +708,12 @@ fn table_stage(s: &Setup) -> String {
     let bf = bend_scenario(s);
     let tg = s.targets(&bf.scenario);
     let out = s.out.join("sweep");
-    let res =
-        Table::read_csv(&out.join("results.csv")).expect("sweep/results.csv: run the sweep first");
+    // The merge of the runs complete so far (a sweep still running, or stopped, shows what it
+    // has).
+    let (cases, axes) = sweep_plan(s, &calibrated(s));
+    let rep = sweep::merge(&out, &cases, &axes, &cutface::section::Params::default())
+        .expect("merge the sweep's runs");
+    let res = rep.results;
     let cal: serde_json::Value =
         std::fs::read_to_string(s.out.join("calibration/calibration.json"))
             .ok()
@@ -798,6 +809,18 @@ fn table_stage(s: &Setup) -> String {
             / timing["jobs"].as_f64().unwrap_or(f64::NAN)
             / 60.0,
     );
+    if !rep.missing.is_empty() || !rep.failed.is_empty() {
+        let _ = writeln!(
+            md,
+            "**Incomplete: {} of {} runs complete**; missing {}: {}; failed {}: {}.\n",
+            rep.complete.len(),
+            cases.len(),
+            rep.missing.len(),
+            rep.missing.join(", "),
+            rep.failed.len(),
+            rep.failed.join(", ")
+        );
+    }
     let _ = writeln!(
         md,
         "| tool | n | peak radial F_n (N) | peak tangential F_t (N) | peak resultant (N) | fracture (runs) | separating bonds near the clamps | face Ra_c (µm) |"
@@ -825,7 +848,14 @@ fn table_stage(s: &Setup) -> String {
     let _ = writeln!(md, "| study target | cutface | verdict, by how much |");
     let _ = writeln!(md, "|---|---|---|");
     let mut row = |target: String, got: String, ok: bool, how: String| {
-        let _ = writeln!(md, "| {target} | {got} | {} — {how} |", met(ok));
+        if got.contains("NaN") {
+            let _ = writeln!(
+                md,
+                "| {target} | {got} | **not run** — a condition it needs has no complete run |"
+            );
+        } else {
+            let _ = writeln!(md, "| {target} | {got} | {} — {how} |", met(ok));
+        }
     };
     // Fracture at the blade.
     let per: Vec<(f64, usize, usize)> = angles
