@@ -777,7 +777,13 @@ fn table_stage(s: &Setup) -> String {
     );
     let _ = writeln!(md, "Targets: {}.\n", tg.note);
     let reachable = cal["reachable"].as_bool() == Some(true);
-    let _ = writeln!(
+    if cal.is_null() {
+        let _ = writeln!(
+            md,
+            "Calibration on the bending test: **not finished** (its runs so far: calibration/runs.csv); the sweep used calibration/calibrated_bend.toml as it stood.",
+        );
+    } else {
+        let _ = writeln!(
         md,
         "Calibration on the bending test ({}, random packing seed 1, travel ≤ {:.1} mm) to {:.2} N, σc and τc of every class by one factor: {} after {} run(s); σc = τc = {:.4} MPa, peak {:.2} N ({:+.1} %){}.",
         cal["bend"].as_str().unwrap_or("?"),
@@ -798,6 +804,7 @@ fn table_stage(s: &Setup) -> String {
             " — the stalk held the whole travel without rupture, so stronger bonds cannot raise the peak; the sweep uses these strengths, the weakest tried that hold the travel"
         },
     );
+    }
     let _ = writeln!(
         md,
         "Sweep: {} runs ({} ok), {} at a time; this call's wall time {:.1} min, the runs' time / jobs {:.1} min.\n",
@@ -973,7 +980,8 @@ fn table_stage(s: &Setup) -> String {
     row(
         "peak radial rises with the angle".into(),
         format!(
-            "least-squares slope {:+.3} N per 10°; {} of {} steps up",
+            "75°: {:.2} N; least-squares slope {:+.3} N per 10°; {} of {} steps up",
+            r75.0,
             10.0 * slope,
             rises,
             means.len().saturating_sub(1)
