@@ -149,6 +149,19 @@ fn force_curve(path: &Path) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The slope of a force–travel curve between 20 % and 90 % of `f_break`, before its first
+/// point above 90 % (the elastic range of a bar pulled to rupture).
+fn elastic_slope(pts: &[(f64, f64)], f_break: f64) -> f64 {
+    let elastic: Vec<(f64, f64)> = pts
+        .iter()
+        .copied()
+        .take_while(|p| p.1 < 0.9 * f_break)
+        .filter(|p| p.1 > 0.2 * f_break)
+        .collect();
+    assert!(elastic.len() >= 5, "{elastic:?}");
+    slope(&elastic)
+}
+
 /// Least-squares slope of y on x.
 fn slope(pts: &[(f64, f64)]) -> f64 {
     let n = pts.len() as f64;
@@ -335,14 +348,7 @@ vtp = false
     let k_theory = (nx * ny) as f64 * kn / bonds_in_series;
     let pts = force_curve(&d.path().join("out/force.csv"));
     let f_break = (nx * ny) as f64 * sigma * std::f64::consts::PI * R * R;
-    let elastic: Vec<(f64, f64)> = pts
-        .iter()
-        .copied()
-        .take_while(|p| p.1 < 0.9 * f_break)
-        .filter(|p| p.1 > 0.2 * f_break)
-        .collect();
-    assert!(elastic.len() >= 5, "{elastic:?}");
-    let k = slope(&elastic);
+    let k = elastic_slope(&pts, f_break);
     let rel_k = (k - k_theory) / k_theory;
     let peak = res["peak_force_n"].as_f64().unwrap();
     let rel_f = (peak - f_break) / f_break;
@@ -449,14 +455,7 @@ fn a_bonded_bar_between_compliant_clamps_is_its_chains_and_two_clamp_springs_in_
     let k_theory = (nx * ny) as f64 * k_chain;
     let k_rigid = (nx * ny) as f64 * kn / free_bonds;
     let f_break = (nx * ny) as f64 * 1.0e5 * std::f64::consts::PI * R * R;
-    let elastic: Vec<(f64, f64)> = pts
-        .iter()
-        .copied()
-        .take_while(|p| p.1 < 0.9 * f_break)
-        .filter(|p| p.1 > 0.2 * f_break)
-        .collect();
-    assert!(elastic.len() >= 5, "{elastic:?}");
-    let k = slope(&elastic);
+    let k = elastic_slope(&pts, f_break);
     let rel = (k - k_theory) / k_theory;
     // The plain series of the bar and two springs of 1/c, for the record.
     let k_plain = 1.0 / (1.0 / k_rigid + 2.0 * c);
