@@ -1491,4 +1491,34 @@ fn failure_flags_are_fitted_by_the_binomial_likelihood() {
         "{}",
         r.error.overall.chi2
     );
+    assert!(
+        !r.warnings.iter().any(|w| w.contains("clamped")),
+        "{:?}",
+        r.warnings
+    );
+
+    // A predicted rate of 0 where 3 of 50 cuts failed (a simulation's rate from a few faces):
+    // the likelihood is clamped, and the report says its support cannot be trusted.
+    std::fs::write(
+        &preds,
+        "tool,h1_tip_breakage
+conventional,0.24
+modular,0
+",
+    )
+    .unwrap();
+    let spec = ModelSpec::table(&preds).unwrap();
+    let r = run(&t, &spec, &Options::default());
+    let w: Vec<&String> = r
+        .warnings
+        .iter()
+        .filter(|w| w.contains("clamped"))
+        .collect();
+    assert_eq!(w.len(), 1, "{:?}", r.warnings);
+    assert!(
+        w[0].contains("h1_tip_breakage tool=modular")
+            && w[0].contains("a rate of 0 where 3 of 50 are measured true"),
+        "{}",
+        w[0]
+    );
 }

@@ -918,6 +918,28 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
     }
     worst.sort_by(|a, b| b.z.abs().total_cmp(&a.z.abs()));
     per_condition.sort_by(|a, b| b.chi2_n.total_cmp(&a.chi2_n));
+    // A 0/1 flag whose predicted rate is 0 (or 1) where the measurements have the other
+    // outcome: its binomial likelihood is clamped (rate 1e-9, a deviance of 41 per such row),
+    // so any change that moves the prediction off 0 dominates χ² — a simulation's rate from a
+    // few faces moves in steps, and its candidates' support on it cannot be trusted.
+    for w in &worst {
+        let k = obs.iter().position(|o| o == &w.observable);
+        if !k.is_some_and(|k| noise[k].binomial) {
+            continue;
+        }
+        let (p, y) = (w.predicted, w.mean);
+        if (p <= 1e-9 && y > 0.0) || (p >= 1.0 - 1e-9 && y < 1.0) {
+            warnings.push(format!(
+                "{} {}: the model predicts a rate of {} where {:.0} of {} are measured {}: its binomial likelihood is clamped at 1e-9 (a deviance of 41 a row), so any change that moves the predicted rate dominates χ² and a candidate's support on this observable cannot be trusted; a simulated rate needs more seeds or faces to be resolved",
+                w.observable,
+                w.condition,
+                if p <= 1e-9 { "0" } else { "1" },
+                if p <= 1e-9 { y * w.n as f64 } else { (1.0 - y) * w.n as f64 },
+                w.n,
+                if p <= 1e-9 { "true" } else { "false" }
+            ));
+        }
+    }
 
     // Residuals vs every variable.
     let lib = library();
