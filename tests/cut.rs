@@ -196,9 +196,28 @@ fn simulate_sweeps_the_blade_angle_writes_tables_and_figures_and_resumes() {
         "blade_angle_deg=20,60",
         "--out",
         "sw",
+        "--progress-every",
+        "0",
     ];
     let o = util::run_in(d.path(), &args);
     assert!(o.status.success(), "{}", util::text(&o));
+    // Each running cut reports its progress on stderr, named (every force sample with
+    // --progress-every 0): the simulated time, the force so far and an ETA.
+    let err = String::from_utf8_lossy(&o.stderr);
+    for r in [
+        "cut_small__blade_angle_deg_20",
+        "cut_small__blade_angle_deg_60",
+    ] {
+        let lines: Vec<&str> = err
+            .lines()
+            .filter(|l| l.starts_with(&format!("progress: {r}: t = ")))
+            .collect();
+        assert!(lines.len() >= 10, "{r}: {err}");
+        assert!(
+            lines.iter().all(|l| l.contains(" N (peak ") && l.contains("ETA")),
+            "{err}"
+        );
+    }
     let out = d.path().join("sw");
     let t = cutface::table::Table::read_csv(&out.join("results.csv")).unwrap();
     assert_eq!(t.rows.len(), 2);

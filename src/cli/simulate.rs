@@ -73,10 +73,11 @@ pub struct SimulateArgs {
     /// than the machine has cores).
     #[arg(long)]
     yes: bool,
-    /// Seconds between progress lines on stderr when it is not a terminal (a log, a batch
-    /// job); on a terminal a bar is shown instead. 0 prints one at every force sample.
-    #[arg(long, default_value_t = 5.0)]
-    progress_every: f64,
+    /// Seconds between progress lines on stderr (default 5): one run shows a bar on a
+    /// terminal instead; a sweep's running cuts print a line each, `progress: <run>: …`
+    /// (default every 30 s there). 0 prints one at every force sample.
+    #[arg(long)]
+    progress_every: Option<f64>,
     /// With a sweep, or with `--plan PLAN --merge` (or a plan run whole): also write a
     /// self-contained HTML report of the sweep folder (curves, the runs, its figures) here,
     /// after the sweep's own outputs. Not with a shard or one index: the merge reports.
@@ -113,7 +114,10 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
     if a.jobs == Some(0) {
         bail!("--jobs must be at least 1");
     }
-    if !(a.progress_every >= 0.0 && a.progress_every.is_finite()) {
+    if a
+        .progress_every
+        .is_some_and(|e| !(e >= 0.0 && e.is_finite()))
+    {
         bail!("--progress-every must be a number of seconds ≥ 0");
     }
     super::util::protect(a.config.iter().map(PathBuf::as_path));
@@ -188,7 +192,7 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
                 config.display()
             );
         }
-        return cut_once(&sf, &out, threads, section, a.progress_every);
+        return cut_once(&sf, &out, threads, section, single_progress_s(&a));
     }
     if a.speed_check {
         let c = experiment::speed_check(&sf.scenario, &sf.base_dir(), threads)?;
@@ -215,7 +219,7 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
         });
     }
     let mut prep = experiment::prepare(&sf.scenario, &sf.base_dir())?;
-    let mut reporter = Reporter::new(a.progress_every);
+    let mut reporter = Reporter::new(single_progress_s(&a));
     let mut cb = |p: &experiment::Progress| reporter.update(p);
     let mut opts = RunOptions::from_scenario(&sf.scenario);
     opts.threads = threads;
@@ -285,6 +289,27 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
         }
     }
 }
+
+/// Seconds between a single run's progress lines: `--progress-every`, default 5.
+fn single_progress_s(a: &SimulateArgs) -> f64 {
+    a.progress_every.unwrap_or(5.0)
+}
+
+/// A sweep's running cuts report on stderr, one line each, `progress: <run>: <line>`, every
+/// `--progress-every` seconds, by default [`SWEEP_PROGRESS_S`] (several runs report side by
+/// side, and most are short), whether or not stderr is a terminal.
+fn sweep_progress(every_s: Option<f64>) -> sw::RunProgress<'static> {
+    fn report(name: &str, p: &experiment::Progress) {
+        eprintln!("progress: {name}: {}", p.line());
+    }
+    sw::RunProgress {
+        every_s: every_s.unwrap_or(SWEEP_PROGRESS_S),
+        report: &report,
+    }
+}
+
+/// The default interval between two progress lines of one run of a sweep, s.
+const SWEEP_PROGRESS_S: f64 = 30.0;
 
 /// A long run's progress on stderr: a bar on a terminal; otherwise (a log, a batch job) one
 /// line every few seconds. Either shows the simulated time, the force so far and an ETA.
@@ -598,6 +623,7 @@ fn sweep(
             resume: !a.no_resume,
             on_done: Some(&print_case),
             ran_as: "all".into(),
+            progress: Some(sweep_progress(a.progress_every)),
         },
     )?;
     let code = print_sweep(&rep, out);
@@ -702,6 +728,7 @@ fn plan_run(a: &SimulateArgs, path: &Path) -> anyhow::Result<ExitCode> {
         resume: !a.no_resume,
         on_done: Some(&print_case),
         ran_as: ran_as.clone(),
+        progress: Some(sweep_progress(a.progress_every)),
     };
     if sel == Selection::All {
         let rep = sw::run_sweep(&cases, &plan.axes, &opts)?;

@@ -474,6 +474,7 @@ impl DemModel {
             self.cfg.threads,
             &section::Params::default(),
             &store::RanBy::here("validate"),
+            None,
         );
         self.shared.made.fetch_add(1, Ordering::Relaxed);
         let v = match made {

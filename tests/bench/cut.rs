@@ -68,6 +68,7 @@ fn main() {
             resume: false,
             on_done: None,
             ran_as: "all".into(),
+            progress: None,
         },
     )
     .expect("sweep");

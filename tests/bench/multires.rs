@@ -303,6 +303,7 @@ fn faces(dir: &Path) {
                 resume: true,
                 on_done: None,
                 ran_as: "all".into(),
+                progress: None,
             },
         )
         .expect("sweep");

@@ -649,6 +649,7 @@ fn sweep_stage(s: &Setup, cal: &Scenario) -> (f64, usize) {
             resume: true,
             on_done: Some(&on_done),
             ran_as: "all".into(),
+            progress: None,
         },
     )
     .expect("sweep");

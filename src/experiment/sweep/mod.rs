@@ -25,8 +25,8 @@ pub use plan::{
     PLAN_FORMAT,
 };
 pub use runner::{
-    condition_summary, merge, run_cases, run_one, run_sweep, store_run, CaseReport, SweepOptions,
-    SweepReport, SEED_KEY, SUMMARY_CSV,
+    condition_summary, merge, run_cases, run_one, run_sweep, store_run, CaseReport, RunProgress,
+    SweepOptions, SweepReport, SEED_KEY, SUMMARY_CSV,
 };
 pub use slurm::{job_script, SlurmOptions};
 pub use store::{find_cached, RESULT_JSON, TIMING_COLUMNS};

@@ -14,6 +14,7 @@ use super::plan::{fingerprint, scenario_fingerprint, Case, SweepAxis};
 use super::store::{self, RanBy, Stored, TIMING_COLUMNS};
 use crate::error::{Error, Result};
 use crate::experiment::cut::{self, CaseOptions, RESULT_COLUMNS};
+use crate::experiment::Progress;
 use crate::section;
 use crate::table::{fmt_f64, write_atomic, Table};
 
@@ -33,6 +34,18 @@ pub struct SweepOptions<'a> {
     pub on_done: Option<&'a (dyn Fn(&CaseReport) + Sync)>,
     /// What this process runs (`all`, a shard `K/N`, an index), recorded in `timings.csv`.
     pub ran_as: String,
+    /// A running cut's progress (its name, and the simulated time, force and ETA so far),
+    /// from the worker that runs it, at most every [`RunProgress::every_s`] of wall time.
+    pub progress: Option<RunProgress<'a>>,
+}
+
+/// How a sweep reports its running cuts' progress (see [`SweepOptions::progress`]).
+#[derive(Clone, Copy)]
+pub struct RunProgress<'a> {
+    /// Wall-clock seconds between two reports of one run; the first comes after as long.
+    pub every_s: f64,
+    /// Called with the run's name and its progress.
+    pub report: &'a (dyn Fn(&str, &Progress) + Sync),
 }
 
 /// How one run of a sweep went.
@@ -306,7 +319,15 @@ pub fn run_cases(
             Stored::Complete { row, .. } => report(row, true, None),
             Stored::Failed { .. } | Stored::Missing => {
                 let cond = case_conditions(case, &axis_keys);
-                match store_run(&opts.out, case, &cond, opts.threads, &opts.section, &ran) {
+                match store_run(
+                    &opts.out,
+                    case,
+                    &cond,
+                    opts.threads,
+                    &opts.section,
+                    &ran,
+                    opts.progress,
+                ) {
                     Ok(row) => report(row, false, None),
                     Err((e, row)) => report(row, false, Some(e.to_string())),
                 }
@@ -337,6 +358,7 @@ pub type Row = Vec<(String, String)>;
 /// it complete under its fingerprints; a run that fails is marked failed with its failed row
 /// (best effort: a run whose folder cannot be written may not be able to leave its marker
 /// either; a merge then lists it as missing). Its results row, or the error and the failed row.
+/// `progress`: how to report a cut's progress while it runs (none: silent).
 pub fn store_run(
     out: &Path,
     case: &Case,
@@ -344,13 +366,14 @@ pub fn store_run(
     threads: usize,
     section: &section::Params,
     ran: &RanBy,
+    progress: Option<RunProgress<'_>>,
 ) -> std::result::Result<Row, (Error, Row)> {
     let t = Instant::now();
     let fp = fingerprint(case, section);
     let sfp = scenario_fingerprint(&case.scenario, section);
     store::clear(out, &case.name);
     let dir = store::run_dir(out, &case.name);
-    let made = run_one(case, &dir, cond, threads, section).and_then(|row| {
+    let made = run_one(case, &dir, cond, threads, section, progress).and_then(|row| {
         store::mark_complete(out, &case.name, &fp, &sfp, &row, ran)?;
         Ok(row)
     });
@@ -364,15 +387,30 @@ pub fn store_run(
 /// Runs one case into `dir` and returns its results row: a cutting scenario through
 /// [`cut::run_case`] (its faces scored with `section`), any other (the bench, tensile,
 /// compression or shear test — a DEM model's runs, planned by `validate --plan`) to its peak
-/// force, with an empty faces table.
+/// force, with an empty faces table. `progress`: how to report a cut's progress while it runs
+/// (the other tests run silent).
 pub fn run_one(
     case: &Case,
     dir: &Path,
     cond: &[(String, String)],
     threads: usize,
     section: &section::Params,
+    progress: Option<RunProgress<'_>>,
 ) -> Result<Vec<(String, String)>> {
     if case.scenario.tool.is_some() {
+        // The first report after `every_s` of the run, then one every `every_s`.
+        let mut last: Option<Instant> = None;
+        let mut report = |p: &Progress| {
+            let Some(rp) = progress else { return };
+            let due = match last {
+                Some(t) => t.elapsed().as_secs_f64() >= rp.every_s,
+                None => p.wall_s >= rp.every_s,
+            };
+            if due {
+                last = Some(Instant::now());
+                (rp.report)(&case.name, p);
+            }
+        };
         return cut::run_case(
             &case.scenario,
             &case.base,
@@ -382,7 +420,7 @@ pub fn run_one(
             CaseOptions {
                 threads,
                 section: section.clone(),
-                progress: None,
+                progress: progress.is_some().then_some(&mut report as &mut dyn FnMut(&Progress)),
             },
         )
         .map(|o| o.row);
