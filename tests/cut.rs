@@ -214,7 +214,9 @@ fn simulate_sweeps_the_blade_angle_writes_tables_and_figures_and_resumes() {
             .collect();
         assert!(lines.len() >= 10, "{r}: {err}");
         assert!(
-            lines.iter().all(|l| l.contains(" N (peak ") && l.contains("ETA")),
+            lines
+                .iter()
+                .all(|l| l.contains(" N (peak ") && l.contains("ETA")),
             "{err}"
         );
     }

@@ -114,8 +114,7 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<ExitCode> {
     if a.jobs == Some(0) {
         bail!("--jobs must be at least 1");
     }
-    if a
-        .progress_every
+    if a.progress_every
         .is_some_and(|e| !(e >= 0.0 && e.is_finite()))
     {
         bail!("--progress-every must be a number of seconds ≥ 0");

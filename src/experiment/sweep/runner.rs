@@ -420,7 +420,9 @@ pub fn run_one(
             CaseOptions {
                 threads,
                 section: section.clone(),
-                progress: progress.is_some().then_some(&mut report as &mut dyn FnMut(&Progress)),
+                progress: progress
+                    .is_some()
+                    .then_some(&mut report as &mut dyn FnMut(&Progress)),
             },
         )
         .map(|o| o.row);
