@@ -208,17 +208,7 @@ fn simulate_sweeps_the_blade_angle_writes_tables_and_figures_and_resumes() {
         "cut_small__blade_angle_deg_20",
         "cut_small__blade_angle_deg_60",
     ] {
-        let lines: Vec<&str> = err
-            .lines()
-            .filter(|l| l.starts_with(&format!("progress: {r}: t = ")))
-            .collect();
-        assert!(lines.len() >= 10, "{r}: {err}");
-        assert!(
-            lines
-                .iter()
-                .all(|l| l.contains(" N (peak ") && l.contains("ETA")),
-            "{err}"
-        );
+        util::progress_lines(&err, &format!("progress: {r}: t = "), 10);
     }
     let out = d.path().join("sw");
     let t = cutface::table::Table::read_csv(&out.join("results.csv")).unwrap();

@@ -580,17 +580,7 @@ fn simulate_writes_force_summary_snapshots_and_bond_log() {
     // simulated time, the force so far and an ETA; the last names the run's peak wall force,
     // which is at least the blade's peak (the clamps carry the same load).
     let err = String::from_utf8_lossy(&o.stderr);
-    let lines: Vec<&str> = err
-        .lines()
-        .filter(|l| l.starts_with("progress: t = "))
-        .collect();
-    assert!(lines.len() >= 10, "{err}");
-    assert!(
-        lines
-            .iter()
-            .all(|l| l.contains(" N (peak ") && l.contains("ETA")),
-        "{err}"
-    );
+    let lines = util::progress_lines(&err, "progress: t = ", 10);
     let last_peak: f64 = lines
         .last()
         .unwrap()

@@ -32,3 +32,18 @@ pub fn text(o: &Output) -> String {
         String::from_utf8_lossy(&o.stderr)
     )
 }
+
+/// The progress lines of `stderr` that start with `prefix` (`progress: t = ` for one run,
+/// `progress: <run>: t = ` in a sweep); asserts there are at least `min` and that each shows
+/// the force so far, its peak and an ETA.
+pub fn progress_lines<'a>(stderr: &'a str, prefix: &str, min: usize) -> Vec<&'a str> {
+    let lines: Vec<&str> = stderr.lines().filter(|l| l.starts_with(prefix)).collect();
+    assert!(lines.len() >= min, "{prefix}: {stderr}");
+    assert!(
+        lines
+            .iter()
+            .all(|l| l.contains(" N (peak ") && l.contains("ETA")),
+        "{stderr}"
+    );
+    lines
+}
