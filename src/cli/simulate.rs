@@ -314,10 +314,8 @@ const SWEEP_PROGRESS_S: f64 = 30.0;
 /// line every few seconds. Either shows the simulated time, the force so far and an ETA.
 struct Reporter {
     bar: Option<indicatif::ProgressBar>,
-    /// When the last line was printed (`None`: none yet).
-    last_line: Option<std::time::Instant>,
-    /// Seconds between lines when stderr is not a terminal.
-    every_s: f64,
+    /// When the next line is due, when stderr is not a terminal.
+    lines: experiment::ProgressThrottle,
 }
 
 impl Reporter {
@@ -332,8 +330,7 @@ impl Reporter {
         });
         Reporter {
             bar,
-            last_line: None,
-            every_s,
+            lines: experiment::ProgressThrottle::new(every_s),
         }
     }
 
@@ -344,13 +341,7 @@ impl Reporter {
                 b.set_message(p.line());
             }
             None => {
-                // The first line after `every_s`, then one every `every_s`.
-                let due = match self.last_line {
-                    Some(t) => t.elapsed().as_secs_f64() >= self.every_s,
-                    None => p.wall_s >= self.every_s,
-                };
-                if due {
-                    self.last_line = Some(std::time::Instant::now());
+                if self.lines.due(p) {
                     eprintln!("progress: {}", p.line());
                 }
             }

@@ -333,6 +333,37 @@ impl Progress {
     }
 }
 
+/// When a run's next progress line is due: the first after `every_s` of the run's wall time,
+/// then one every `every_s` (0: at every sample).
+#[derive(Debug, Clone, Copy)]
+pub struct ProgressThrottle {
+    every_s: f64,
+    /// When the last line was due (`None`: none yet).
+    last: Option<Instant>,
+}
+
+impl ProgressThrottle {
+    /// A throttle of one line every `every_s` wall-clock seconds.
+    pub fn new(every_s: f64) -> ProgressThrottle {
+        ProgressThrottle {
+            every_s,
+            last: None,
+        }
+    }
+
+    /// Whether a line is due at `p`; when it is, the next one is `every_s` from now.
+    pub fn due(&mut self, p: &Progress) -> bool {
+        let due = match self.last {
+            Some(t) => t.elapsed().as_secs_f64() >= self.every_s,
+            None => p.wall_s >= self.every_s,
+        };
+        if due {
+            self.last = Some(Instant::now());
+        }
+        due
+    }
+}
+
 impl<'a> RunOptions<'a> {
     /// Options from a scenario's `[simulation]` and `[output]`, no snapshots, no progress.
     pub fn from_scenario(sc: &super::Scenario) -> RunOptions<'a> {
@@ -479,7 +510,27 @@ pub fn drive<P: Protocol>(
 
 #[cfg(test)]
 mod progress_tests {
-    use super::Progress;
+    use super::{Progress, ProgressThrottle};
+
+    #[test]
+    fn a_throttle_is_due_first_after_its_interval_of_the_run_then_not_again_at_once() {
+        let at = |wall_s: f64| Progress {
+            time_s: 1e-3,
+            end_s: 2e-3,
+            force_n: 1.0,
+            peak_force_n: 2.0,
+            wall_s,
+        };
+        let mut th = ProgressThrottle::new(5.0);
+        assert!(!th.due(&at(4.9)), "not before 5 s of the run");
+        assert!(th.due(&at(5.0)), "the first line at 5 s");
+        assert!(
+            !th.due(&at(60.0)),
+            "the next 5 s of wall clock from now, not of the run"
+        );
+        let mut every = ProgressThrottle::new(0.0);
+        assert!((0..3).all(|_| every.due(&at(0.0))), "0: every sample");
+    }
 
     #[test]
     fn progress_line_fraction_and_eta() {

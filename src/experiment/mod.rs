@@ -25,8 +25,8 @@ pub use calibrate::{
 };
 pub use cut::{run_cut, CutConfig, CutFixture, CutResult, FaceConfig};
 pub use driver::{
-    drive, particles_inside_tools, Control, EnergyGuard, Progress, Protocol, RunOptions, RunStats,
-    RunStatus, Schedule,
+    drive, particles_inside_tools, Control, EnergyGuard, Progress, ProgressThrottle, Protocol,
+    RunOptions, RunStats, RunStatus, Schedule,
 };
 pub use scenario::{
     build_system, tool_material, Axis, BendConfig, BondPairConfig, BondsConfig, Built, ClampConfig,

@@ -14,7 +14,7 @@ use super::plan::{fingerprint, scenario_fingerprint, Case, SweepAxis};
 use super::store::{self, RanBy, Stored, TIMING_COLUMNS};
 use crate::error::{Error, Result};
 use crate::experiment::cut::{self, CaseOptions, RESULT_COLUMNS};
-use crate::experiment::Progress;
+use crate::experiment::{Progress, ProgressThrottle};
 use crate::section;
 use crate::table::{fmt_f64, write_atomic, Table};
 
@@ -398,17 +398,12 @@ pub fn run_one(
     progress: Option<RunProgress<'_>>,
 ) -> Result<Vec<(String, String)>> {
     if case.scenario.tool.is_some() {
-        // The first report after `every_s` of the run, then one every `every_s`.
-        let mut last: Option<Instant> = None;
+        let mut throttle = progress.map(|rp| (rp, ProgressThrottle::new(rp.every_s)));
         let mut report = |p: &Progress| {
-            let Some(rp) = progress else { return };
-            let due = match last {
-                Some(t) => t.elapsed().as_secs_f64() >= rp.every_s,
-                None => p.wall_s >= rp.every_s,
-            };
-            if due {
-                last = Some(Instant::now());
-                (rp.report)(&case.name, p);
+            if let Some((rp, th)) = throttle.as_mut() {
+                if th.due(p) {
+                    (rp.report)(&case.name, p);
+                }
             }
         };
         return cut::run_case(
