@@ -514,6 +514,45 @@ fn bad_cut_input_is_refused_with_a_clear_message() {
     }
 }
 
+/// A sweep whose every run fails still writes tables that read back: the results with each
+/// run's error, and a scores table with its header and no rows (it was once written as `""`,
+/// which the table reader refuses).
+#[test]
+fn a_sweep_whose_runs_all_fail_writes_tables_that_read_back() {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = scenarios().join("cut_small.toml");
+    std::fs::create_dir_all(d.path().join("sw/runs")).unwrap();
+    for a in [20, 60] {
+        let blocker = d
+            .path()
+            .join(format!("sw/runs/cut_small__blade_angle_deg_{a}"));
+        std::fs::write(&blocker, "not a folder").unwrap();
+    }
+    let o = util::run_in(
+        d.path(),
+        &[
+            "simulate",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--sweep",
+            "blade_angle_deg=20,60",
+            "--out",
+            "sw",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", util::text(&o));
+    let t = cutface::table::Table::read_csv(&d.path().join("sw/results.csv")).unwrap();
+    assert_eq!(t.rows.len(), 2);
+    assert!((0..2).all(|k| t.get(k, "status") == Some("failed")));
+    let s = cutface::table::Table::read_csv(&d.path().join("sw/scores.csv")).unwrap();
+    assert_eq!(s.rows.len(), 0);
+    assert_eq!(s.columns, vec!["sample".to_string()]);
+    for f in ["summary.csv", "timings.csv"] {
+        cutface::table::Table::read_csv(&d.path().join("sw").join(f))
+            .unwrap_or_else(|e| panic!("{f}: {e}"));
+    }
+}
+
 /// A run that fails (here: its output folder cannot be made, a file is in the way) is reported
 /// in the results table as failed with its error; the other runs finish and the exit status
 /// is 1. Run again once the obstacle is gone, only the failed run is redone.

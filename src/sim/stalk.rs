@@ -408,7 +408,13 @@ impl StalkSpec {
         let rmin = radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let mut pos: Vec<Vec3> = out.iter().map(|s| s.pos).collect();
         let mut worst = f64::INFINITY;
-        for _sweep in 0..2000 {
+        // Relaxation converges geometrically but slowly on a dense fine band (a 0.125 mm band
+        // of the full stalk, 14k spheres, halves its worst overlap every ~500 sweeps: below the
+        // 1 % accepted after ~2,500, below the 0.01 % stop after ~6,000); it stops when the overlaps are gone, or past 2,000 sweeps (where it used to
+        // stop: packings that converged before are unchanged) when 500 sweeps no longer cut
+        // the worst by a tenth (jammed: too many spheres), or at 20,000.
+        let mut checkpoint = f64::INFINITY;
+        for sweep in 0..20_000 {
             let pairs = pairs_within(&pos, &radius, 1.0, 0.0);
             let mut shift = vec![Vec3::ZERO; pos.len()];
             worst = 0.0f64;
@@ -424,6 +430,12 @@ impl StalkSpec {
             }
             if worst < 1e-4 * rmin {
                 break;
+            }
+            if sweep >= 2_000 && sweep % 500 == 499 {
+                if worst > 0.9 * checkpoint {
+                    break;
+                }
+                checkpoint = worst;
             }
             for (i, p) in pos.iter_mut().enumerate() {
                 let q = *p + shift[i];

@@ -1,4 +1,4 @@
-//! Benchmark: the multi-resolution stalk (issue 16 item 5) — three measurements, each printed as
+//! Benchmark: the multi-resolution stalk (issue 16 item 5) — four measurements, each printed as
 //! a table for `docs/dem.md`:
 //!
 //! * `floor` — the face Ra_c of a flat cut through packings of one sphere size (rings and
@@ -8,18 +8,23 @@
 //! * `shear` — the shear box's peak on the small stalk at the study's sizes and with a band of
 //!   fine spheres across both shear planes (`shear_small.toml`, `shear_small_band.toml` and
 //!   the same band at other sizes): does the calibrated force depend on the resolution?
+//! * `bend` — the same for the study's calibration test, the bending test on the small stalk
+//!   (`bend_small.toml`, the band ±0.5 mm at mid-span, where the tension side ruptures): is the
+//!   rupture set by the strength (no change with the band) or by a crack's toughness (× √d)?
 //! * `faces` — the cut with a band of fine spheres around the blade at each particle size
 //!   (particle count, steps, wall time, face Ra_c over azimuths and seeds): does Ra_c converge?
 //!
-//! `cargo bench --bench multires -- floor|shear|faces` (all three without an argument). Env:
+//! `cargo bench --bench multires -- floor|shear|bend|faces` (all four without an argument). Env:
 //! `BENCH_SIZES_UM` (band sphere diameters, default `0,250,125,100`; `0` = no band), `BENCH_STALK`
 //! (`small` = cut_small.toml, default, or `full` = cut.toml), `BENCH_ANGLES` (default
 //! `10,25,45,75`; the disc is added with `BENCH_DISC=1`, the default for the full stalk),
 //! `BENCH_SEEDS` (random-packing seeds per case, default 1 = the rings packing),
-//! `BENCH_HALF_WIDTH_MM` (the band's half-width, default 0.5 for the faces, 1.0 for the shear
-//! box), `BENCH_CENTER_MM` (the faces' band centre, default the root face: 2.5 or 12.5), `BENCH_JOBS` (default 2),
+//! `BENCH_HALF_WIDTH_MM` (the band's half-width, default 0.5 for the faces and the bending
+//! test, 1.0 for the shear box), `BENCH_CENTER_MM` (the faces' band centre, default the root face: 2.5 or 12.5), `BENCH_JOBS` (default 2),
 //! `BENCH_STRENGTH` (`stress` or `toughness`, the band's strength rule; default the scenario
-//! default, toughness), `BENCH_OUT` (keep the outputs).
+//! default, toughness), `BENCH_SCENARIO_DIR` (where the faces' `cut.toml` and
+//! `cut_conventional.toml` come from; default `fixtures/scenarios`), `BENCH_OUT` (keep the
+//! outputs).
 
 #[path = "common.rs"]
 mod common;
@@ -169,18 +174,30 @@ fn sizes() -> Vec<Option<f64>> {
         .collect()
 }
 
-/// The shear box on the small stalk with and without a band.
-fn shear(dir: &Path) {
-    let path = dir.join("shear_small.toml");
-    let text = std::fs::read_to_string(&path).expect("shear_small.toml");
-    let half = common::env_or("BENCH_HALF_WIDTH_MM", 1.0) * 1e-3;
+/// A strength test on the small stalk with and without a band around its failure plane: the
+/// shear box (`shear_small.toml`, the band across both shear planes) or the study's bending
+/// test (`bend_small.toml`, the band at mid-span, where the tension side ruptures). The
+/// stiffness is compared at `at_m` of travel, before the first failures.
+fn strength_test(dir: &Path, file: &str, what: &str, half_default_mm: f64, at_m: f64) {
+    let path = dir.join(file);
+    let text = std::fs::read_to_string(&path).expect(file);
+    let half = common::env_or("BENCH_HALF_WIDTH_MM", half_default_mm) * 1e-3;
     println!(
-        "shear box, small stalk (shear_small.toml), band ±{:.2} mm around the blade",
+        "{what}, small stalk ({file}), band ±{:.2} mm around the failure plane",
         half * 1e3
     );
     println!(
-        "{:>10} {:>9} {:>9} {:>10} {:>10} {:>9} {:>9}",
-        "band (µm)", "spheres", "bonds", "peak (N)", "vs none", "steps", "wall (s)"
+        "{:>10} {:>9} {:>9} {:>12} {:>10} {:>10} {:>12} {:>8} {:>9} {:>9}",
+        "band (µm)",
+        "spheres",
+        "bonds",
+        format!("F@{:.2}mm (N)", at_m * 1e3),
+        "peak (N)",
+        "vs none",
+        "at (mm)",
+        "broken",
+        "steps",
+        "wall (s)"
     );
     let mut base = None;
     for d in sizes() {
@@ -200,13 +217,21 @@ fn shear(dir: &Path) {
         .expect("run");
         let peak = r.peak_force_n;
         let b = *base.get_or_insert(peak);
+        let early = r
+            .samples
+            .iter()
+            .find(|s| s.travel_m >= at_m)
+            .map_or(f64::NAN, |s| s.force_n);
         println!(
-            "{:>10} {:>9} {:>9} {:>10.3} {:>+9.1}% {:>9} {:>9.1}",
+            "{:>10} {:>9} {:>9} {:>12.3} {:>10.3} {:>+9.1}% {:>12.3} {:>8} {:>9} {:>9.1}",
             d.map_or("none".into(), |d| format!("{d:.0}")),
             n,
             nb,
+            early,
             peak,
             100.0 * (peak / b - 1.0),
+            r.travel_at_peak_m * 1e3,
+            r.run.bonds_broken,
             r.run.steps,
             w.elapsed().as_secs_f64()
         );
@@ -214,7 +239,10 @@ fn shear(dir: &Path) {
 }
 
 /// The cut with a band around the blade at each size: particle counts, cost, face Ra_c.
-fn faces(dir: &Path) {
+fn faces(fixtures: &Path) {
+    // The scenarios may come from elsewhere: the study bench's calibrated ones, for instance
+    // (`BENCH_SCENARIO_DIR=target/bench-study-k4/scenarios`).
+    let dir = &std::env::var("BENCH_SCENARIO_DIR").map_or(fixtures.to_path_buf(), PathBuf::from);
     let full = std::env::var("BENCH_STALK").is_ok_and(|s| s == "full");
     let stem = if full { "cut" } else { "cut_small" };
     let text = std::fs::read_to_string(dir.join(format!("{stem}.toml"))).expect("cut scenario");
@@ -232,7 +260,8 @@ fn faces(dir: &Path) {
         .unwrap_or_else(|_| tmp.path().to_path_buf());
     std::fs::create_dir_all(&out).expect("out");
     println!(
-        "faces: {stem}.toml, angles {angles}{}, band ±{:.2} mm around z = {:.2} mm (the root face), {} seed(s)",
+        "faces: {}/{stem}.toml, angles {angles}{}, band ±{:.2} mm around z = {:.2} mm (the root face), {} seed(s)",
+        dir.display(),
         if disc { " + the disc" } else { "" },
         half * 1e3,
         center * 1e3,
@@ -266,7 +295,6 @@ fn faces(dir: &Path) {
             // Relative paths (an STL tool) would start from the fixtures; these have none.
             ScenarioFile::load(&p).expect("scenario")
         };
-        files.push(write(stem, &text));
         if disc {
             let c = if full {
                 conv.clone()
@@ -279,6 +307,8 @@ fn faces(dir: &Path) {
             };
             files.push(write("disc", &c));
         }
+        // The disc first: on the full stalk it is the longest run, so the jobs end together.
+        files.push(write(stem, &text));
         let mut axes = vec![format!("blade_angle_deg={angles}")
             .parse::<SweepAxis>()
             .expect("angles")];
@@ -373,7 +403,7 @@ fn main() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenarios");
     let what: Vec<String> = std::env::args()
         .skip(1)
-        .filter(|a| ["floor", "shear", "faces"].contains(&a.as_str()))
+        .filter(|a| ["floor", "shear", "bend", "faces"].contains(&a.as_str()))
         .collect();
     let all = what.is_empty();
     let on = |w: &str| all || what.iter().any(|a| a == w);
@@ -388,7 +418,10 @@ fn main() {
         floor();
     }
     if on("shear") {
-        shear(&dir);
+        strength_test(&dir, "shear_small.toml", "shear box", 1.0, 0.3e-3);
+    }
+    if on("bend") {
+        strength_test(&dir, "bend_small.toml", "bending test", 0.5, 0.5e-3);
     }
     if on("faces") {
         faces(&dir);

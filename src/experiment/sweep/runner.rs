@@ -498,7 +498,13 @@ pub fn merge(
         shown.push(case.clone());
     }
     let results = Table::unite(&rows);
-    let scores = Table::unite(&scores);
+    // No face scored (every run failed, or none renders faces): the header a run without faces
+    // writes, so the file reads back as a table.
+    let scores = if scores.is_empty() {
+        Table::new(["sample"])
+    } else {
+        Table::unite(&scores)
+    };
     let timings = Table::unite(&timings);
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     results.write_csv(&out.join("results.csv"))?;
