@@ -200,6 +200,9 @@ fn strength_test(dir: &Path, file: &str, what: &str, half_default_mm: f64, at_m:
         "wall (s)"
     );
     let mut base = None;
+    // (ln d, ln peak) for the exponent: the band's d, or without a band the epidermis' 0.5 mm
+    // (the study's EL size; the IP spheres are 0.45 mm).
+    let mut law = Vec::new();
     for d in sizes() {
         let t = with_band(&text, d, half, None);
         let sc = cutface::experiment::Scenario::parse(&path, &t).expect("scenario");
@@ -217,6 +220,7 @@ fn strength_test(dir: &Path, file: &str, what: &str, half_default_mm: f64, at_m:
         .expect("run");
         let peak = r.peak_force_n;
         let b = *base.get_or_insert(peak);
+        law.push(((d.unwrap_or(500.0) * 1e-6).ln(), peak.ln()));
         let early = r
             .samples
             .iter()
@@ -236,6 +240,25 @@ fn strength_test(dir: &Path, file: &str, what: &str, half_default_mm: f64, at_m:
             w.elapsed().as_secs_f64()
         );
     }
+    if law.len() >= 2 {
+        println!(
+            "peak ∝ d^{:.2} (least squares over the {} sizes; 0 = set by the strength, 0.5 = by a crack's toughness σc√d)",
+            slope(&law),
+            law.len()
+        );
+    }
+}
+
+/// The least-squares slope of y on x.
+fn slope(p: &[(f64, f64)]) -> f64 {
+    let n = p.len() as f64;
+    let (mx, my) = (
+        p.iter().map(|q| q.0).sum::<f64>() / n,
+        p.iter().map(|q| q.1).sum::<f64>() / n,
+    );
+    let sxy: f64 = p.iter().map(|q| (q.0 - mx) * (q.1 - my)).sum();
+    let sxx: f64 = p.iter().map(|q| (q.0 - mx).powi(2)).sum();
+    sxy / sxx
 }
 
 /// The cut with a band around the blade at each size: particle counts, cost, face Ra_c.

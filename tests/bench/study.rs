@@ -6,12 +6,12 @@
 //!    bench's 27.82 N, with `experiment::calibrate_by`. The stalk is the cut's, packed at random
 //!    with seed 1. Every run is kept in `calibration/runs.csv` under its scenario's
 //!    fingerprint, so a second call repeats none (a finished calibration costs nothing).
-//! 2. **sweep** — `cut.toml` (the modular tool, blade edge angle 10…75° by 5°) and
+//! 2. **sweep** — `cut.toml` (the modular tool, blade edge angles 10, 25, 40, 55, 75°) and
 //!    `cut_conventional.toml`, both with exactly the calibrated strengths and a random packing,
 //!    `stalk.seed` = 1…N per condition (`experiment::sweep::run_sweep`; finished runs are
 //!    skipped). The calibrated scenario files are written to `scenarios/`, so `cutface
 //!    simulate --config OUT/scenarios/cut.toml --config OUT/scenarios/cut_conventional.toml
-//!    --sweep blade_angle_deg=10:75:5 --seeds 3` makes the same runs.
+//!    --sweep blade_angle_deg=10,25,40,55,75 --seeds 3` makes the same runs.
 //! 3. **table** — the sweep against the study's targets (met / missed, by how much) as markdown,
 //!    `study_table.md`, printed too.
 //!
@@ -19,13 +19,18 @@
 //! `BENCH_OUT` (default `target/bench-study`, `target/bench-study-small` in small mode),
 //! `BENCH_STUDY_SMALL=1` (the 3 mm stalk: `bend_small.toml`, `fixtures/workbench/cut.toml` and
 //! `cut_conventional.toml`; targets scaled as [`Targets::small`] says), `BENCH_SEEDS` (3),
-//! `BENCH_ANGLES` (10:75:5), `BENCH_JOBS` (2 runs at a time), `BENCH_THREADS` (1 per sweep
-//! run), `BENCH_CAL_THREADS` (2), `BENCH_CAL_RUNS` (6), `BENCH_BEND_TRAVEL_MM` (the bending
-//! test's travel limit; full size default 10 mm: bend.toml's 4 mm ends before the stalk
-//! ruptures), `BENCH_CAL_TOLERANCE` (0.05, the study's ±5 %), `BENCH_CAL_START` (1: the
-//! search's first factor on the fixture's strengths), `BENCH_STIFFNESS` (1: a factor on the
-//! bond stiffnesses k̄n and k̄s of every class, in the bending test and the cuts alike — the
-//! fixtures' are not calibrated; run it into its own `BENCH_OUT`).
+//! `BENCH_ANGLES` (`10,25,40,55,75`: every angle a target names — 10°, 25–55°, 75° — within the
+//! 30-minute budget; `10:75:5` for the study's fourteen), `BENCH_JOBS` (2 runs at a time),
+//! `BENCH_THREADS` (1 per sweep run), `BENCH_CAL_THREADS` (2), `BENCH_CAL_RUNS` (6),
+//! `BENCH_BEND_TRAVEL_MM` (the bending test's travel limit; full size default 10 mm:
+//! bend.toml's 4 mm ends before the stalk ruptures), `BENCH_CAL_TOLERANCE` (0.05, the study's
+//! ±5 %), `BENCH_STIFFNESS` (4 at full size, 1 small: a factor on the bond stiffnesses k̄n and
+//! k̄s of every class, in the bending test and the cuts alike; the fixtures' give the stalk an
+//! apparent modulus ≈ 5 MPa, below broccoli stem tissue's measured 6.5–111 MPa, × 4 a bond
+//! modulus ≈ 40 MPa, inside it — docs/cutting.md; 1 = the fixtures'; run another factor into
+//! its own `BENCH_OUT`), `BENCH_CAL_START` (the search's first factor on the fixture's
+//! strengths: 10.03 at full size and stiffness 4 — σc = τc = 13.56 MPa, the secant step of
+//! docs/cutting.md's 4× stiffness probe, 25.48 N at 12.42 MPa — else 1).
 //!
 //! A bending run that reaches the travel limit below the target without having fallen from a
 //! peak has not ruptured: its force is the stalk's elastic resistance at that travel, which
@@ -128,7 +133,7 @@ struct Setup {
     cal_start: f64,
     bend_travel_m: Option<f64>,
     /// Factor on the bond stiffnesses k̄n and k̄s of every class, in the bending test and the
-    /// cuts alike (`BENCH_STIFFNESS`, default 1: the fixtures').
+    /// cuts alike (`BENCH_STIFFNESS`, default 4 at full size, 1 small = the fixtures').
     stiffness: f64,
 }
 
@@ -158,6 +163,7 @@ impl Setup {
                 [sc.join("cut.toml"), sc.join("cut_conventional.toml")],
             )
         };
+        let stiffness = common::env_or("BENCH_STIFFNESS", if small { 1.0 } else { 4.0 });
         let travel_mm: Option<f64> = std::env::var("BENCH_BEND_TRAVEL_MM")
             .ok()
             .and_then(|v| v.parse().ok())
@@ -169,15 +175,22 @@ impl Setup {
             bend,
             cuts,
             seeds: common::env_or("BENCH_SEEDS", 3usize),
-            angles: std::env::var("BENCH_ANGLES").unwrap_or_else(|_| "10:75:5".into()),
+            angles: std::env::var("BENCH_ANGLES").unwrap_or_else(|_| "10,25,40,55,75".into()),
             jobs: common::env_or("BENCH_JOBS", 2usize),
             threads: common::env_or("BENCH_THREADS", 1usize),
             cal_threads: common::env_or("BENCH_CAL_THREADS", 2usize),
             cal_runs: common::env_or("BENCH_CAL_RUNS", 6usize),
             cal_tolerance: common::env_or("BENCH_CAL_TOLERANCE", 0.05f64),
-            cal_start: common::env_or("BENCH_CAL_START", 1.0f64),
+            cal_start: common::env_or(
+                "BENCH_CAL_START",
+                if !small && stiffness == 4.0 {
+                    10.03
+                } else {
+                    1.0
+                },
+            ),
             bend_travel_m: travel_mm.map(|mm| mm * 1e-3),
-            stiffness: common::env_or("BENCH_STIFFNESS", 1.0f64),
+            stiffness,
         }
     }
 
