@@ -576,6 +576,31 @@ mod tests {
         assert!(pairs_within(&pos, &rad, 1.0, 0.0).is_empty());
     }
 
+    /// The full stalk with a random 0.25 mm band ±0.5 mm at its root face (z = 12.5 mm, seed
+    /// 1) needs about 11,300 relaxation sweeps (counted once with a temporary print): the
+    /// 2,000-sweep limit before stop 28 refused it. It packs now, overlap-free to 1 %.
+    #[test]
+    fn a_dense_random_band_packs_past_the_old_sweep_limit() {
+        let spec = StalkSpec {
+            packing: Packing::Random,
+            seed: 1,
+            band: Some(BandSpec {
+                center_z_m: Some(12.5e-3),
+                half_width_m: 0.5e-3,
+                sphere_diameter_m: 0.25e-3,
+                ..BandSpec::default()
+            }),
+            ..StalkSpec::default()
+        };
+        let s = spec.generate().unwrap();
+        assert_eq!(s.len(), 5562);
+        let fine = s.iter().filter(|p| p.fine).count();
+        assert!(fine > 1000, "{fine} fine spheres");
+        let pos: Vec<Vec3> = s.iter().map(|p| p.pos).collect();
+        let rad: Vec<f64> = s.iter().map(|p| p.radius * 0.99).collect();
+        assert!(pairs_within(&pos, &rad, 1.0, 0.0).is_empty());
+    }
+
     /// The small stalk of the shear tests (3 mm × 4 mm) with a band of 0.25 mm spheres.
     fn banded(packing: Packing) -> StalkSpec {
         let d = StalkSpec::default();
