@@ -576,9 +576,10 @@ mod tests {
         assert!(pairs_within(&pos, &rad, 1.0, 0.0).is_empty());
     }
 
-    /// The full stalk with a random 0.25 mm band ±0.5 mm at its root face (z = 12.5 mm, seed
-    /// 1) needs about 11,300 relaxation sweeps (counted once with a temporary print): the
-    /// 2,000-sweep limit before stop 28 refused it. It packs now, overlap-free to 1 %.
+    /// The full stalk with a random 0.25 mm band ±0.5 mm at its root face (z = 12.5 mm, the
+    /// packing's seed 1) needs about 11,300 relaxation sweeps (counted once with a temporary
+    /// print): the 2,000-sweep limit before stop 28 refused it. It packs now, overlap-free to
+    /// 1 %.
     #[test]
     fn a_dense_random_band_packs_past_the_old_sweep_limit() {
         let spec = StalkSpec {
