@@ -514,6 +514,19 @@ fn bad_cut_input_is_refused_with_a_clear_message() {
     }
 }
 
+/// The small stalk's cut at 20° and 60° into `sw/`: the sweep the failure tests block.
+fn sweep_20_60(cfg: &str) -> [&str; 7] {
+    [
+        "simulate",
+        "--config",
+        cfg,
+        "--sweep",
+        "blade_angle_deg=20,60",
+        "--out",
+        "sw",
+    ]
+}
+
 /// A sweep whose every run fails still writes tables that read back: the results with each
 /// run's error, and a scores table with its header and no rows (it was once written as `""`,
 /// which the table reader refuses).
@@ -528,18 +541,7 @@ fn a_sweep_whose_runs_all_fail_writes_tables_that_read_back() {
             .join(format!("sw/runs/cut_small__blade_angle_deg_{a}"));
         std::fs::write(&blocker, "not a folder").unwrap();
     }
-    let o = util::run_in(
-        d.path(),
-        &[
-            "simulate",
-            "--config",
-            cfg.to_str().unwrap(),
-            "--sweep",
-            "blade_angle_deg=20,60",
-            "--out",
-            "sw",
-        ],
-    );
+    let o = util::run_in(d.path(), &sweep_20_60(cfg.to_str().unwrap()));
     assert_eq!(o.status.code(), Some(1), "{}", util::text(&o));
     let t = cutface::table::Table::read_csv(&d.path().join("sw/results.csv")).unwrap();
     assert_eq!(t.rows.len(), 2);
@@ -560,15 +562,7 @@ fn a_sweep_whose_runs_all_fail_writes_tables_that_read_back() {
 fn a_failed_run_in_a_sweep_is_reported_and_the_others_finish() {
     let d = tempfile::tempdir().unwrap();
     let cfg = scenarios().join("cut_small.toml");
-    let args = [
-        "simulate",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--sweep",
-        "blade_angle_deg=20,60",
-        "--out",
-        "sw",
-    ];
+    let args = sweep_20_60(cfg.to_str().unwrap());
     std::fs::create_dir_all(d.path().join("sw/runs")).unwrap();
     let blocker = d.path().join("sw/runs/cut_small__blade_angle_deg_60");
     std::fs::write(&blocker, "not a folder").unwrap();
