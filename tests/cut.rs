@@ -188,17 +188,7 @@ fn simulate_sweeps_the_blade_angle_writes_tables_and_figures_and_resumes() {
     let d = tempfile::tempdir().unwrap();
     let cfg = scenarios().join("cut_small.toml");
     let cfg = cfg.to_str().unwrap();
-    let args = [
-        "simulate",
-        "--config",
-        cfg,
-        "--sweep",
-        "blade_angle_deg=20,60",
-        "--out",
-        "sw",
-        "--progress-every",
-        "0",
-    ];
+    let args = [&sweep_20_60(cfg)[..], &["--progress-every", "0"]].concat();
     let o = util::run_in(d.path(), &args);
     assert!(o.status.success(), "{}", util::text(&o));
     // Each running cut reports its progress on stderr, named (every force sample with
@@ -514,7 +504,8 @@ fn bad_cut_input_is_refused_with_a_clear_message() {
     }
 }
 
-/// The small stalk's cut at 20° and 60° into `sw/`: the sweep the failure tests block.
+/// The small stalk's cut at 20° and 60° into `sw/`: the sweep of the resume test and the one
+/// the failure tests block.
 fn sweep_20_60(cfg: &str) -> [&str; 7] {
     [
         "simulate",

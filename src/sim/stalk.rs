@@ -410,9 +410,10 @@ impl StalkSpec {
         let mut worst = f64::INFINITY;
         // Relaxation converges geometrically but slowly on a dense fine band (a 0.125 mm band
         // of the full stalk, 14k spheres, halves its worst overlap every ~500 sweeps: below the
-        // 1 % accepted after ~2,500, below the 0.01 % stop after ~6,000); it stops when the overlaps are gone, or past 2,000 sweeps (where it used to
-        // stop: packings that converged before are unchanged) when 500 sweeps no longer cut
-        // the worst by a tenth (jammed: too many spheres), or at 20,000.
+        // 1 % accepted after ~2,500, below the 0.01 % stop after ~6,000). It stops when the
+        // overlaps are gone; past 2,000 sweeps (where it used to stop: packings that converged
+        // before are unchanged) when 500 sweeps no longer cut the worst by a tenth (jammed: too
+        // many spheres); or at 20,000.
         let mut checkpoint = f64::INFINITY;
         for sweep in 0..20_000 {
             let pairs = pairs_within(&pos, &radius, 1.0, 0.0);

@@ -424,7 +424,7 @@ pub fn run_one(
     }
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let m = crate::experiment::calibrate::measure_peak(&case.scenario, &case.base, threads)?;
-    Table::new(["sample"]).write_csv(&dir.join("scores.csv"))?;
+    no_faces().write_csv(&dir.join("scores.csv"))?;
     let status = match m.status.failure() {
         None => "ok".to_string(),
         Some(f) => format!("failed: {f}"),
@@ -436,6 +436,11 @@ pub fn run_one(
         ("status".to_string(), status),
     ]);
     Ok(row)
+}
+
+/// The scores table of a run, or a sweep, with no face: its key column and no rows.
+fn no_faces() -> Table {
+    Table::new(["sample"])
 }
 
 /// Builds the merged outputs in `out` from the run store, in plan order: `results.csv` and
@@ -498,10 +503,10 @@ pub fn merge(
         shown.push(case.clone());
     }
     let results = Table::unite(&rows);
-    // No face scored (every run failed, or none renders faces): the header a run without faces
+    // No face scored (every run failed, or none renders faces): the table a run without faces
     // writes, so the file reads back as a table.
     let scores = if scores.is_empty() {
-        Table::new(["sample"])
+        no_faces()
     } else {
         Table::unite(&scores)
     };
