@@ -60,7 +60,7 @@ fn a_complete_cut_separates_the_stalk_at_the_blade() {
         }
         i
     }
-    for (l, s) in sys.bonds.links.iter().zip(&sys.bonds.state) {
+    for (l, s) in sys.bonds.links.iter().zip(sys.bonds.state.iter()) {
         if s.intact {
             let (a, b) = (
                 find(&mut parent, l.i as usize),

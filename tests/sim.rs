@@ -182,8 +182,8 @@ fn bonded_pair_in_tension_breaks_at_sigma_c_times_area() {
     let mut max_force: f64 = 0.0;
     while sys.broken.is_empty() && sys.steps < 2_000_000 {
         st.step(&mut sys).unwrap();
-        if sys.bonds.state[0].intact {
-            max_force = max_force.max(sys.bonds.state[0].normal_force);
+        if sys.bonds.state.intact(0) {
+            max_force = max_force.max(sys.bonds.state.get(0).normal_force);
         }
     }
     let expect = bp.normal_strength_pa * std::f64::consts::PI * R * R;

@@ -274,7 +274,7 @@ fn sweep_box_through_the_chain_end(bounded: bool) -> (f64, bool, usize, usize, V
     }
     (
         fmax,
-        sys.bonds.state[1].intact,
+        sys.bonds.state.intact(1),
         sys.broken.len(),
         inside,
         sys.lost.iter().map(|id| id.0).collect(),

@@ -222,13 +222,13 @@ pub struct BondState {
 }
 
 /// All bonds; broken bonds stay in place (`intact = false`) so ids are stable. Index `k` of
-/// both arrays is [`BondId`]`(k)`.
+/// both is [`BondId`]`(k)`.
 #[derive(Debug, Clone, Default)]
 pub struct Bonds {
     /// Particles, class and radius of each bond.
     pub links: Vec<BondLink>,
     /// Forces, moments and status of each bond.
-    pub state: Vec<BondState>,
+    pub state: BondStates,
 }
 
 impl Bonds {
@@ -257,6 +257,141 @@ impl Bonds {
             intact: true,
         });
         id
+    }
+}
+
+/// The state of [`BATCH`] consecutive bonds, one array per scalar: the layout the update
+/// kernel works in, so that it reads and writes the state in place, across bonds in SIMD
+/// lanes, with no gather or scatter. Lanes past the last bond are zero and not intact.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct StateBlock {
+    normal: Lanes,
+    twist: Lanes,
+    shear: [Lanes; 3],
+    bend: [Lanes; 3],
+    axis: [Lanes; 3],
+    intact: [bool; BATCH],
+}
+
+impl StateBlock {
+    fn zero() -> StateBlock {
+        let z = [0.0; BATCH];
+        StateBlock {
+            normal: z,
+            twist: z,
+            shear: [z; 3],
+            bend: [z; 3],
+            axis: [z; 3],
+            intact: [false; BATCH],
+        }
+    }
+
+    fn get(&self, k: usize) -> BondState {
+        BondState {
+            normal_force: self.normal[k],
+            twist_moment: self.twist[k],
+            shear_force: get(&self.shear, k),
+            bend_moment: get(&self.bend, k),
+            axis: get(&self.axis, k),
+            intact: self.intact[k],
+        }
+    }
+
+    /// Lane `k`'s forces, moments and axis from `from` (not its status).
+    fn copy_lane(&mut self, from: &StateBlock, k: usize) {
+        self.normal[k] = from.normal[k];
+        self.twist[k] = from.twist[k];
+        for c in 0..3 {
+            self.shear[c][k] = from.shear[c][k];
+            self.bend[c][k] = from.bend[c][k];
+            self.axis[c][k] = from.axis[c][k];
+        }
+    }
+
+    /// [`StateBlock::copy_lane`] for lanes `0..m`.
+    fn copy_lanes(&mut self, from: &StateBlock, m: usize) {
+        self.normal[..m].copy_from_slice(&from.normal[..m]);
+        self.twist[..m].copy_from_slice(&from.twist[..m]);
+        for c in 0..3 {
+            self.shear[c][..m].copy_from_slice(&from.shear[c][..m]);
+            self.bend[c][..m].copy_from_slice(&from.bend[c][..m]);
+            self.axis[c][..m].copy_from_slice(&from.axis[c][..m]);
+        }
+    }
+
+    fn set(&mut self, k: usize, s: &BondState) {
+        self.normal[k] = s.normal_force;
+        self.twist[k] = s.twist_moment;
+        put(&mut self.shear, k, s.shear_force);
+        put(&mut self.bend, k, s.bend_moment);
+        put(&mut self.axis, k, s.axis);
+        self.intact[k] = s.intact;
+    }
+}
+
+/// The evolving state of every bond, kept in blocks of [`BATCH`] bonds as a structure of
+/// arrays ([`StateBlock`]); [`BondStates::get`] reads one bond's as a [`BondState`].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BondStates {
+    blocks: Vec<StateBlock>,
+    len: usize,
+}
+
+impl BondStates {
+    /// Number of bonds.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    /// True when there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+    /// Bond `k`'s state. Panics when `k` is out of range.
+    pub fn get(&self, k: usize) -> BondState {
+        assert!(k < self.len, "bond {k} of {}", self.len);
+        self.blocks[k / BATCH].get(k % BATCH)
+    }
+    /// Replaces bond `k`'s state. Panics when `k` is out of range.
+    pub fn set(&mut self, k: usize, s: &BondState) {
+        assert!(k < self.len, "bond {k} of {}", self.len);
+        self.blocks[k / BATCH].set(k % BATCH, s)
+    }
+    /// Whether bond `k` still carries load.
+    pub fn intact(&self, k: usize) -> bool {
+        assert!(k < self.len, "bond {k} of {}", self.len);
+        self.blocks[k / BATCH].intact[k % BATCH]
+    }
+    /// Marks bond `k` broken (it then carries nothing).
+    pub fn break_bond(&mut self, k: usize) {
+        assert!(k < self.len, "bond {k} of {}", self.len);
+        self.blocks[k / BATCH].intact[k % BATCH] = false;
+    }
+    /// Every bond's state, in order.
+    pub fn iter(&self) -> impl Iterator<Item = BondState> + '_ {
+        (0..self.len).map(|k| self.blocks[k / BATCH].get(k % BATCH))
+    }
+    /// Appends a bond with state `s`.
+    pub fn push(&mut self, s: BondState) {
+        if self.len.is_multiple_of(BATCH) {
+            self.blocks.push(StateBlock::zero());
+        }
+        self.len += 1;
+        self.set(self.len - 1, &s);
+    }
+    /// The blocks, for the update ([`update_bonds`]): bond `k` is lane `k % BATCH` of block
+    /// `k / BATCH`.
+    pub(crate) fn blocks_mut(&mut self) -> &mut [StateBlock] {
+        &mut self.blocks
+    }
+}
+
+impl From<&[BondState]> for BondStates {
+    fn from(v: &[BondState]) -> BondStates {
+        let mut s = BondStates::default();
+        for b in v {
+            s.push(*b);
+        }
+        s
     }
 }
 
@@ -477,14 +612,16 @@ pub struct BondParticles<'a> {
     pub radius: &'a [f64],
 }
 
-/// Bonds per batch of [`update_bonds`]: the batch's scratch (~15 kB) stays in L1.
-const BATCH: usize = 32;
+/// Bonds per batch of [`update_bonds`] and per [`StateBlock`]: the batch's scratch (~12 kB)
+/// and the block (~3 kB) stay in L1.
+pub(crate) const BATCH: usize = 32;
 
 type Lanes = [f64; BATCH];
 
-/// One batch of bonds as a structure of arrays, one array per scalar, so that the update's
-/// arithmetic runs across bonds in SIMD lanes (2 doubles a register with SSE2, 4 with AVX).
-/// The kernel writes the updated state back into the state arrays.
+/// One batch of bonds' particle data, constants and outputs as a structure of arrays, one
+/// array per scalar, so that the update's arithmetic runs across bonds in SIMD lanes (2
+/// doubles a register with SSE2, 4 with AVX), next to the bonds' [`StateBlock`], which the
+/// kernel updates in place.
 struct Batch {
     /// Axis vector xⱼ − xᵢ.
     d: [Lanes; 3],
@@ -494,11 +631,6 @@ struct Batch {
     w1: [Lanes; 3],
     r0: Lanes,
     r1: Lanes,
-    axis: [Lanes; 3],
-    shear: [Lanes; 3],
-    bend: [Lanes; 3],
-    normal: Lanes,
-    twist: Lanes,
     radius: Lanes,
     inv_radius: Lanes,
     weight: Lanes,
@@ -519,6 +651,8 @@ struct Batch {
     force: [Lanes; 3],
     ti: [Lanes; 3],
     tj: [Lanes; 3],
+    /// The updated state of every lane.
+    next: StateBlock,
 }
 
 impl Batch {
@@ -533,11 +667,6 @@ impl Batch {
             w1: z3,
             r0: z,
             r1: z,
-            axis: z3,
-            shear: z3,
-            bend: z3,
-            normal: z,
-            twist: z,
             radius: z,
             inv_radius: z,
             weight: z,
@@ -558,6 +687,7 @@ impl Batch {
             force: z3,
             ti: z3,
             tj: z3,
+            next: StateBlock::zero(),
         })
     }
 }
@@ -574,25 +704,26 @@ fn put(a: &mut [Lanes; 3], k: usize, v: Vec3) {
     a[2][k] = v.z;
 }
 
-/// [`advance`] and [`finish`] for every lane of `b`, operation for operation (so bitwise
-/// equal), without the branches: every lane is computed and the caller keeps the lanes that
-/// are live and decides failure from `sig`, `tau`, `lim_n`, `lim_s`. No fused multiply-adds
+/// [`advance`] and [`finish`] for every lane of `b` and its bonds' state `s`, operation for
+/// operation (so bitwise equal), without the branches: every lane is computed, the updated
+/// state goes to `b.next` (the caller keeps it for the live lanes: intact, with an axis), and
+/// the caller decides failure from `sig`, `tau`, `lim_n`, `lim_s`. No fused multiply-adds
 /// (none are enabled), so every instruction set gives the same bits.
 #[inline(always)]
-fn kernel<const STRESS: bool, const VISCOUS: bool>(b: &mut Batch, dt: f64) {
+fn kernel<const STRESS: bool, const VISCOUS: bool>(b: &mut Batch, s: &StateBlock, dt: f64) {
     use std::f64::consts::PI;
     for k in 0..BATCH {
         let d = get(&b.d, k);
         let dist = d.norm();
         let n = d * (1.0 / dist);
         let (w0, w1) = (get(&b.w0, k), get(&b.w1, k));
-        let theta = get(&b.axis, k).cross(n) + n * (0.5 * (w0 + w1).dot(n) * dt);
+        let theta = get(&s.axis, k).cross(n) + n * (0.5 * (w0 + w1).dot(n) * dt);
         let rot = |v: Vec3| -> Vec3 {
             let u = v + theta.cross(v);
             u - n * u.dot(n)
         };
-        let mut shear = rot(get(&b.shear, k));
-        let mut bend = rot(get(&b.bend, k));
+        let mut shear = rot(get(&s.shear, k));
+        let mut bend = rot(get(&s.bend, k));
         let gap_half = 0.5 * (dist - b.r0[k] - b.r1[k]);
         let (ai, aj) = (b.r0[k] + gap_half, b.r1[k] + gap_half);
         let v_rel = get(&b.v1, k) - get(&b.v0, k) - (w1 * aj + w0 * ai).cross(n);
@@ -611,9 +742,9 @@ fn kernel<const STRESS: bool, const VISCOUS: bool>(b: &mut Batch, dt: f64) {
         let f = 1.0 + (b.k_ratio[k] - 1.0) * b.weight[k];
         let (kn, ks) = (b.kn[k] * f, b.ks[k] * f);
         let (kn_a, ks_a, ks_j, kn_i) = (kn * a, ks * a, m * ks * jb, m * kn * ib);
-        let normal = b.normal[k] + kn_a * vn * dt;
+        let normal = s.normal[k] + kn_a * vn * dt;
         shear += vt * (ks_a * dt);
-        let twist = b.twist[k] + ks_j * wn * dt;
+        let twist = s.twist[k] + ks_j * wn * dt;
         bend += wb * (kn_i * dt);
         // finish.
         let (fs, mb) = (shear.norm(), bend.norm());
@@ -646,11 +777,12 @@ fn kernel<const STRESS: bool, const VISCOUS: bool>(b: &mut Batch, dt: f64) {
         b.tau[k] = tau;
         b.lim_n[k] = b.sc[k] * fst * area;
         b.lim_s[k] = b.tc[k] * fst * area;
-        b.normal[k] = normal;
-        b.twist[k] = twist;
-        put(&mut b.axis, k, n);
-        put(&mut b.shear, k, shear);
-        put(&mut b.bend, k, bend);
+        let next = &mut b.next;
+        next.normal[k] = normal;
+        next.twist[k] = twist;
+        put(&mut next.axis, k, n);
+        put(&mut next.shear, k, shear);
+        put(&mut next.bend, k, bend);
         put(&mut b.force, k, force);
         put(&mut b.ti, k, nf * ai + moment);
         put(&mut b.tj, k, nf * aj - moment);
@@ -658,12 +790,18 @@ fn kernel<const STRESS: bool, const VISCOUS: bool>(b: &mut Batch, dt: f64) {
 }
 
 #[inline(always)]
-fn kernel_dispatch(b: &mut Batch, dt: f64, criterion: BreakCriterion, viscous: bool) {
+fn kernel_dispatch(
+    b: &mut Batch,
+    s: &StateBlock,
+    dt: f64,
+    criterion: BreakCriterion,
+    viscous: bool,
+) {
     match (criterion, viscous) {
-        (BreakCriterion::Stress, true) => kernel::<true, true>(b, dt),
-        (BreakCriterion::Stress, false) => kernel::<true, false>(b, dt),
-        (BreakCriterion::Force, true) => kernel::<false, true>(b, dt),
-        (BreakCriterion::Force, false) => kernel::<false, false>(b, dt),
+        (BreakCriterion::Stress, true) => kernel::<true, true>(b, s, dt),
+        (BreakCriterion::Stress, false) => kernel::<true, false>(b, s, dt),
+        (BreakCriterion::Force, true) => kernel::<false, true>(b, s, dt),
+        (BreakCriterion::Force, false) => kernel::<false, false>(b, s, dt),
     }
 }
 
@@ -671,8 +809,14 @@ fn kernel_dispatch(b: &mut Batch, dt: f64, criterion: BreakCriterion, viscous: b
 /// build, so the same bits.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-unsafe fn kernel_avx(b: &mut Batch, dt: f64, criterion: BreakCriterion, viscous: bool) {
-    kernel_dispatch(b, dt, criterion, viscous)
+unsafe fn kernel_avx(
+    b: &mut Batch,
+    s: &StateBlock,
+    dt: f64,
+    criterion: BreakCriterion,
+    viscous: bool,
+) {
+    kernel_dispatch(b, s, dt, criterion, viscous)
 }
 
 /// Which build of the kernel [`update_bonds`] runs.
@@ -694,31 +838,33 @@ impl Isa {
         Isa::Portable
     }
 
-    fn run(self, b: &mut Batch, dt: f64, criterion: BreakCriterion, viscous: bool) {
+    fn run(self, b: &mut Batch, s: &StateBlock, dt: f64, criterion: BreakCriterion, viscous: bool) {
         match self {
-            Isa::Portable => kernel_dispatch(b, dt, criterion, viscous),
+            Isa::Portable => kernel_dispatch(b, s, dt, criterion, viscous),
             // SAFETY: `Avx` is only chosen when the CPU has AVX (`detect`).
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx => unsafe { kernel_avx(b, dt, criterion, viscous) },
+            Isa::Avx => unsafe { kernel_avx(b, s, dt, criterion, viscous) },
         }
     }
 }
 
-/// [`bond_update`] for every bond of `links`/`states` (same order), calling
-/// `emit(k, out, state)` once per bond in ascending `k` with its state after the update (a
+/// [`bond_update`] for every bond of `links` and its state in `states` (bond `k` is lane
+/// `k % BATCH` of block `k / BATCH`), calling `emit(k, out, broken)` once per bond in
+/// ascending `k`; `broken` is the bond's state after the update when it failed this step (a
 /// broken bond gets the zero output).
 ///
 /// The same operations as [`bond_update`], so results are bitwise equal (the test below holds
 /// it to that), but over batches of bonds laid out as a structure of arrays: the bonds'
-/// particle data and state are gathered into the batch, the update runs across bonds in SIMD
-/// lanes (AVX when the CPU has it, detected at run time; the portable build otherwise — the
-/// same bits either way, as neither fuses multiply-adds), and the results are scattered back.
+/// particle data are gathered into the batch, the update runs across bonds in SIMD lanes on
+/// the state in place (AVX when the CPU has it, detected at run time; the portable build
+/// otherwise — the same bits either way, as neither fuses multiply-adds), and the outputs are
+/// read back.
 #[allow(clippy::too_many_arguments)]
 #[inline]
-pub fn update_bonds<F: FnMut(usize, &BondOutput, &BondState)>(
+pub(crate) fn update_bonds<F: FnMut(usize, &BondOutput, Option<&BondState>)>(
     p: BondParticles<'_>,
     links: &[BondLink],
-    states: &mut [BondState],
+    states: &mut [StateBlock],
     params: &[BondParams],
     criterion: BreakCriterion,
     viscous: bool,
@@ -740,25 +886,33 @@ pub fn update_bonds<F: FnMut(usize, &BondOutput, &BondState)>(
 
 #[allow(clippy::too_many_arguments)]
 #[inline]
-fn update_bonds_with<F: FnMut(usize, &BondOutput, &BondState)>(
+fn update_bonds_with<F: FnMut(usize, &BondOutput, Option<&BondState>)>(
     isa: Isa,
     p: BondParticles<'_>,
     links: &[BondLink],
-    states: &mut [BondState],
+    states: &mut [StateBlock],
     params: &[BondParams],
     criterion: BreakCriterion,
     viscous: bool,
     dt: f64,
     mut emit: F,
 ) {
+    assert_eq!(
+        states.len(),
+        links.len().div_ceil(BATCH),
+        "one state block per {BATCH} bonds"
+    );
+    // A rate-dependent class needs the rate factor's |v_rel|² (below); without one the limits
+    // are the kernel's.
+    let rated = params.iter().any(|c| c.rate_strength_coeff != 0.0);
     let mut b = Batch::new();
-    let mut start = 0;
-    while start < links.len() {
+    for (bi, blk) in states.iter_mut().enumerate() {
+        let start = bi * BATCH;
         let m = BATCH.min(links.len() - start);
-        let (ls, ss) = (&links[start..start + m], &mut states[start..start + m]);
-        // 1. Gather (lanes past `m` keep stale values; they are computed and ignored).
-        for k in 0..m {
-            let (l, s) = (&ls[k], &ss[k]);
+        let ls = &links[start..start + m];
+        // 1. Gather (lanes past `m` keep stale values; they are computed and ignored, and
+        // their state, never intact, is kept).
+        for (k, l) in ls.iter().enumerate() {
             let (i, j) = (l.i as usize, l.j as usize);
             let c = &params[l.class as usize];
             put(&mut b.d, k, p.pos[j] - p.pos[i]);
@@ -768,11 +922,6 @@ fn update_bonds_with<F: FnMut(usize, &BondOutput, &BondState)>(
             put(&mut b.w1, k, p.omega[j]);
             b.r0[k] = p.radius[i];
             b.r1[k] = p.radius[j];
-            put(&mut b.axis, k, s.axis);
-            put(&mut b.shear, k, s.shear_force);
-            put(&mut b.bend, k, s.bend_moment);
-            b.normal[k] = s.normal_force;
-            b.twist[k] = s.twist_moment;
             b.radius[k] = l.radius;
             b.inv_radius[k] = l.inv_radius;
             b.weight[k] = l.axial_weight as f64;
@@ -783,69 +932,82 @@ fn update_bonds_with<F: FnMut(usize, &BondOutput, &BondState)>(
             b.sc[k] = c.normal_strength_pa;
             b.tc[k] = c.shear_strength_pa;
             b.s_ratio[k] = c.axial_strength_ratio;
-            for q in 0..4 {
-                b.damping[q][k] = l.damping[q];
+            if viscous {
+                for q in 0..4 {
+                    b.damping[q][k] = l.damping[q];
+                }
             }
         }
-        // 2. The update, across bonds.
-        isa.run(&mut b, dt, criterion, viscous);
-        // 3. Scatter: the live bonds' new state, failure, the outputs.
+        // 2. The update, across bonds, into `b.next`; kept for the live lanes (all of them,
+        // but for a bond broken before or one without an axis). Plain copies: a masked store
+        // is slow on some CPUs (microcoded on AMD Zen).
+        isa.run(&mut b, blk, dt, criterion, viscous);
+        let live = |blk: &StateBlock, k: usize| blk.intact[k] && has_axis(b.dist[k]);
+        if (0..m).all(|k| live(blk, k)) {
+            // (the common case)
+            blk.copy_lanes(&b.next, m);
+        } else {
+            for k in 0..m {
+                if live(blk, k) {
+                    blk.copy_lane(&b.next, k);
+                }
+            }
+        }
+        // 3. Failure and the outputs of the live bonds.
         for k in 0..m {
-            let s = &mut ss[k];
-            let out = if s.intact && has_axis(b.dist[k]) {
-                s.axis = get(&b.axis, k);
-                s.shear_force = get(&b.shear, k);
-                s.bend_moment = get(&b.bend, k);
-                s.normal_force = b.normal[k];
-                s.twist_moment = b.twist[k];
-                let (sig_a, tau_a) = (b.sig[k], b.tau[k]);
+            if !live(blk, k) {
+                emit(start + k, &BondOutput::default(), None);
+                continue;
+            }
+            let (sig_a, tau_a) = (b.sig[k], b.tau[k]);
+            let (lim_n, lim_s) = if rated {
                 // The rate factor's |v_rel|² from the batch's lanes, the kernel's operations
                 // (so the single update's bits), only for a rate-dependent class: the kernel
                 // itself stays as it is for every run.
                 let dist = b.dist[k];
                 let vrel2 = || {
-                    let n = s.axis;
+                    let n = get(&blk.axis, k);
                     let arms = contact_arms(dist, [b.r0[k], b.r1[k]]);
                     let v = [get(&b.v0, k), get(&b.v1, k)];
                     let w = [get(&b.w0, k), get(&b.w1, k)];
                     let v_rel = rel_velocity(v, w, arms, n);
                     v_rel.dot(v_rel)
                 };
-                let (lim_n, lim_s) = rated_limits(
+                rated_limits(
                     &params[ls[k].class as usize],
                     vrel2,
                     dist,
                     (b.lim_n[k], b.lim_s[k]),
-                );
-                if sig_a >= lim_n || tau_a >= lim_s {
-                    let l = &ls[k];
-                    let area = std::f64::consts::PI * l.radius * l.radius;
-                    let mode = if sig_a / lim_n >= tau_a / lim_s {
-                        BreakMode::Tensile
-                    } else {
-                        BreakMode::Shear
-                    };
-                    s.intact = false;
-                    BondOutput {
-                        broke: Some((mode, sig_a / area, tau_a / area)),
-                        centre: p.pos[l.i as usize] + s.axis * b.ai[k],
-                        ..BondOutput::default()
-                    }
-                } else {
-                    BondOutput {
-                        force: get(&b.force, k),
-                        torque_i: get(&b.ti, k),
-                        torque_j: get(&b.tj, k),
-                        broke: None,
-                        centre: Vec3::ZERO,
-                    }
-                }
+                )
             } else {
-                BondOutput::default()
+                (b.lim_n[k], b.lim_s[k])
             };
-            emit(start + k, &out, s);
+            if sig_a >= lim_n || tau_a >= lim_s {
+                let l = &ls[k];
+                let area = std::f64::consts::PI * l.radius * l.radius;
+                let mode = if sig_a / lim_n >= tau_a / lim_s {
+                    BreakMode::Tensile
+                } else {
+                    BreakMode::Shear
+                };
+                blk.intact[k] = false;
+                let out = BondOutput {
+                    broke: Some((mode, sig_a / area, tau_a / area)),
+                    centre: p.pos[l.i as usize] + get(&blk.axis, k) * b.ai[k],
+                    ..BondOutput::default()
+                };
+                emit(start + k, &out, Some(&blk.get(k)));
+            } else {
+                let out = BondOutput {
+                    force: get(&b.force, k),
+                    torque_i: get(&b.ti, k),
+                    torque_j: get(&b.tj, k),
+                    broke: None,
+                    centre: Vec3::ZERO,
+                };
+                emit(start + k, &out, None);
+            }
         }
-        start += m;
     }
 }
 
@@ -936,17 +1098,19 @@ mod tests {
                         -0.1,
                     ));
                 }
+                // The reference's state, one `BondState` a bond.
                 let mut a = Bonds::default();
                 for l in &links {
                     a.push(*l, axis0(l.i, l.j, &pos));
                 }
+                let mut ref_state: Vec<BondState> = a.state.iter().collect();
                 // One copy of the bonds per build of the kernel (portable, and AVX where
                 // the CPU has it): each must match the reference bit for bit.
                 let mut isas = vec![Isa::Portable];
                 if Isa::detect() != Isa::Portable {
                     isas.push(Isa::detect());
                 }
-                let mut bs = vec![a.clone(); isas.len()];
+                let mut bs = vec![a.state.clone(); isas.len()];
                 let mut broke = 0;
                 for _ in 0..40 {
                     let vel: Vec<Vec3> = (0..n)
@@ -956,7 +1120,7 @@ mod tests {
                         .map(|_| Vec3::new(lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)) * 2e3)
                         .collect();
                     let mut want = Vec::new();
-                    for (l, s) in links.iter().zip(a.state.iter_mut()) {
+                    for (l, s) in links.iter().zip(ref_state.iter_mut()) {
                         if !s.intact {
                             want.push(BondOutput::default());
                             continue;
@@ -991,13 +1155,17 @@ mod tests {
                             *isa,
                             bp,
                             &links,
-                            &mut b.state,
+                            b.blocks_mut(),
                             &params,
                             criterion,
                             viscous,
                             1e-6,
-                            |k, o, _| {
+                            |k, o, st| {
                                 assert_eq!(k, got.len());
+                                assert_eq!(st.is_some(), o.broke.is_some(), "bond {k}");
+                                if let Some(st) = st {
+                                    assert_eq!(*st, ref_state[k], "bond {k}'s state at failure");
+                                }
                                 got.push(*o);
                             },
                         );
@@ -1024,8 +1192,8 @@ mod tests {
                             )
                         };
                         assert_eq!(
-                            a.state.iter().map(sb).collect::<Vec<_>>(),
-                            b.state.iter().map(sb).collect::<Vec<_>>(),
+                            ref_state.iter().map(sb).collect::<Vec<_>>(),
+                            b.iter().map(|s| sb(&s)).collect::<Vec<_>>(),
                             "{isa:?}"
                         );
                     }
@@ -1080,7 +1248,7 @@ mod tests {
             w: [Vec3::ZERO; 2],
             r: [r; 2],
         };
-        let st = &mut b.state[0];
+        let st = &mut b.state.get(0);
         bond_update(&e, &link, p, BreakCriterion::Force, false, 1e-6, st);
         let energy = bond_energy(
             r,
@@ -1137,17 +1305,18 @@ mod tests {
         let mut b = Bonds::default();
         let link = BondLink::new(0, 1, 0, 2.5e-4, 0.0, &p, [1e-7; 2], [1e-15; 2], 0.0);
         b.push(link, Vec3::new(1.0, 0.0, 0.0));
-        let st = &mut b.state[0];
+        let mut st = b.state.get(0);
         let e = BondEnds {
             x: [Vec3::ZERO, Vec3::new(5e-4, 0.0, 0.0)],
             v: [Vec3::ZERO, Vec3::new(1e-3, 0.0, 0.0)],
             w: [Vec3::ZERO; 2],
             r: [2.5e-4; 2],
         };
-        let out = bond_update(&e, &link, &p, BreakCriterion::Stress, false, 1e-6, st);
+        let out = bond_update(&e, &link, &p, BreakCriterion::Stress, false, 1e-6, &mut st);
+        b.state.set(0, &st);
         let (a, _, _) = bond_section(2.5e-4);
         let expect = p.normal_stiffness_n_m3 * a * 1e-3 * 1e-6;
-        assert!((b.state[0].normal_force - expect).abs() < 1e-15);
+        assert!((b.state.get(0).normal_force - expect).abs() < 1e-15);
         // Tension pulls i towards j (+x).
         assert!((out.force.x - expect).abs() < 1e-15);
     }

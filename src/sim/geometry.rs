@@ -418,7 +418,7 @@ pub fn geometry_tables(sys: &super::System) -> (String, String) {
         );
     }
     let mut bonds = String::from("id1 id2\n");
-    for (l, s) in sys.bonds.links.iter().zip(&sys.bonds.state) {
+    for (l, s) in sys.bonds.links.iter().zip(sys.bonds.state.iter()) {
         if s.intact {
             let _ = writeln!(bonds, "{} {}", p.tag[l.i as usize], p.tag[l.j as usize]);
         }

@@ -68,7 +68,7 @@ impl SnapshotWriter {
         let p = &sys.particles;
         let (lo, hi) = p.bounds();
         let mut nb = vec![0u32; p.len()];
-        for (l, s) in sys.bonds.links.iter().zip(&sys.bonds.state) {
+        for (l, s) in sys.bonds.links.iter().zip(sys.bonds.state.iter()) {
             if s.intact {
                 nb[l.i as usize] += 1;
                 nb[l.j as usize] += 1;
@@ -127,7 +127,7 @@ impl SnapshotWriter {
         );
         bounds(b);
         b.push_str("ITEM: ENTRIES batom1 batom2 btype\n");
-        for (l, s) in sys.bonds.links.iter().zip(&sys.bonds.state) {
+        for (l, s) in sys.bonds.links.iter().zip(sys.bonds.state.iter()) {
             if s.intact {
                 let _ = writeln!(
                     b,
@@ -225,7 +225,7 @@ fn bonds_vtp(sys: &System) -> String {
         .bonds
         .links
         .iter()
-        .zip(&sys.bonds.state)
+        .zip(sys.bonds.state.iter())
         .filter(|(_, s)| s.intact)
         .collect();
     let m = intact.len();

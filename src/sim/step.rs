@@ -13,7 +13,9 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use super::anchor::{anchor_index, NO_ANCHOR};
-use super::bond::{bond_energy, update_bonds, BondLink, BondParticles, BondState, BrokenBond};
+use super::bond::{
+    bond_energy, update_bonds, BondLink, BondParticles, BrokenBond, StateBlock, BATCH,
+};
 use super::contact::{contact_force, ContactInput};
 use super::ids::{BondId, ParticleId, WallId};
 use super::material::MaterialTable;
@@ -30,6 +32,8 @@ use crate::error::{Error, Result};
 /// the 4.5k-particle stalk evenly (33 tasks), large enough that a task costs far more than
 /// handing it out.
 const PAIR_CHUNK: usize = 512;
+// The bond stage splits the state blocks with the links.
+const _: () = assert!(PAIR_CHUNK.is_multiple_of(BATCH));
 
 /// Wall time spent in each stage, and counts.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
@@ -373,9 +377,9 @@ impl Stepper {
             }
             if sys.lost.len() != lost_before || (!sys.lost.is_empty() && self.lost.len() != n) {
                 self.lost = sys.lost_mask();
-                for (l, st) in sys.bonds.links.iter().zip(sys.bonds.state.iter_mut()) {
+                for (k, l) in sys.bonds.links.iter().enumerate() {
                     if self.lost[l.i as usize] || self.lost[l.j as usize] {
-                        st.intact = false;
+                        sys.bonds.state.break_bond(k);
                     }
                 }
             }
@@ -435,7 +439,7 @@ impl Stepper {
         let time = sys.time_s;
         sys.pairs.roll.resize(np, Vec3::ZERO);
         let (pairs, xi, roll) = (&sys.pairs.pairs, &mut sys.pairs.xi, &mut sys.pairs.roll);
-        let (links, states) = (&sys.bonds.links, &mut sys.bonds.state);
+        let (links, states) = (&sys.bonds.links, sys.bonds.state.blocks_mut());
         let (pair_out, pair_active) = (&mut self.pair_out, &mut self.pair_active);
         let (bond_out, bond_breaks) = (&mut self.bond_out, &mut self.bond_breaks);
         let tool_sys = ToolSys {
@@ -955,7 +959,7 @@ fn bonds(
     dt: f64,
     time: f64,
     links: &[BondLink],
-    states: &mut [BondState],
+    states: &mut [StateBlock],
     bond_out: &mut [Out3],
     bond_breaks: &mut [Vec<BrokenBond>],
 ) {
@@ -963,7 +967,7 @@ fn bonds(
     let viscous = params.viscous_damping;
     links
         .par_chunks(PAIR_CHUNK)
-        .zip(states.par_chunks_mut(PAIR_CHUNK))
+        .zip(states.par_chunks_mut(PAIR_CHUNK / BATCH))
         .zip(bond_out.par_chunks_mut(PAIR_CHUNK))
         .zip(bond_breaks.par_iter_mut())
         .enumerate()
@@ -984,7 +988,7 @@ fn bonds(
                 viscous,
                 dt,
                 |k, o, st| {
-                    if let Some((mode, sigma, tau)) = o.broke {
+                    if let (Some((mode, sigma, tau)), Some(st)) = (o.broke, st) {
                         let l = &links[k];
                         breaks.push(BrokenBond {
                             bond: BondId((c * PAIR_CHUNK + k) as u32),

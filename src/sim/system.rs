@@ -237,7 +237,7 @@ impl System {
     pub fn energy(&self) -> Energy {
         let p = &self.particles;
         let mut bond_j = 0.0;
-        for (l, s) in self.bonds.links.iter().zip(&self.bonds.state) {
+        for (l, s) in self.bonds.links.iter().zip(self.bonds.state.iter()) {
             if s.intact {
                 let bp = &self.materials.bonds[l.class as usize];
                 bond_j += bond_energy(

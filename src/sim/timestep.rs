@@ -207,7 +207,7 @@ fn network_apply(
 ) {
     let p = &sys.particles;
     out.iter_mut().for_each(|o| *o = [Vec3::ZERO; 2]);
-    for (l, s) in sys.bonds.links.iter().zip(&sys.bonds.state) {
+    for (l, s) in sys.bonds.links.iter().zip(sys.bonds.state.iter()) {
         if !s.intact || (damping && !bond_dashpots) {
             continue;
         }

@@ -33,7 +33,7 @@ pub fn render_particles(sys: &System, stalk: &StalkGeometry) -> render::Particle
         .bonds
         .links
         .iter()
-        .zip(&sys.bonds.state)
+        .zip(sys.bonds.state.iter())
         .filter(|(l, s)| {
             s.intact && index[l.i as usize] != usize::MAX && index[l.j as usize] != usize::MAX
         })

@@ -125,7 +125,7 @@ pub struct Fracture {
 /// The fragments of the intact-bond graph.
 pub(crate) fn fragments(sys: &System) -> UnionFind {
     let mut g = UnionFind::new(sys.particles.len());
-    for (l, s) in sys.bonds.links.iter().zip(&sys.bonds.state) {
+    for (l, s) in sys.bonds.links.iter().zip(sys.bonds.state.iter()) {
         if s.intact {
             g.union(l.i as usize, l.j as usize);
         }
@@ -160,7 +160,7 @@ pub fn classify(sys: &System, min_clamp: &[usize], max_clamp: &[usize], zones: Z
     let separated = !max_clamp.iter().any(|&i| min_roots.contains(&root[i]));
     let floating = held.iter().filter(|h| !**h).count();
     let mut spanning = 0;
-    for (l, s) in sys.bonds.links.iter().zip(&sys.bonds.state) {
+    for (l, s) in sys.bonds.links.iter().zip(sys.bonds.state.iter()) {
         if s.intact {
             let (za, zb) = (p.pos[l.i as usize].z, p.pos[l.j as usize].z);
             if (za - zones.cut_plane_m) * (zb - zones.cut_plane_m) < 0.0 {
@@ -248,7 +248,7 @@ mod tests {
     }
 
     fn break_bond(s: &mut System, k: usize) {
-        s.bonds.state[k].intact = false;
+        s.bonds.state.break_bond(k);
         let l = s.bonds.links[k];
         s.broken.push(crate::sim::BrokenBond {
             bond: crate::sim::BondId(k as u32),
