@@ -679,3 +679,62 @@ fn dem_effects_act_on_the_conditions_whose_scenarios_have_their_keys() {
         .expect("the cut's run");
     assert_eq!(cut["scenario"]["tool"]["edge_radius_m"], 0.0);
 }
+
+/// A DEM model's `[map]` columns are condition columns without `--condition`: two tensile
+/// tests at 0.2 and 0.02 m/s (`pull_speed_m_s` mapped to `tension.pull_speed_m_s`, not one of
+/// the usual condition names) are two conditions, each run at its own speed — not one test
+/// measured twice and run at the scenario's speed. `--condition test` still overrides: then
+/// the speed sets nothing (one run, the scenario's 0.2 m/s). Planned, not run.
+#[test]
+fn a_dem_models_map_columns_are_conditions() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(
+        d.join("m.csv"),
+        "test,pull_speed_m_s,peak_force_n\ntension,0.2,6\ntension,0.02,5\n",
+    )
+    .unwrap();
+    let model = model_file(d, 1, "");
+    let text0 = std::fs::read_to_string(&model).unwrap();
+    std::fs::write(
+        &model,
+        text0.replace(
+            "[map]\n",
+            "[map]\npull_speed_m_s = \"tension.pull_speed_m_s\"\n",
+        ),
+    )
+    .unwrap();
+    let m = model.to_str().unwrap();
+    let planned = |plan: &str, extra: &[&str]| -> Vec<f64> {
+        let mut args = vec![
+            "validate",
+            "--model",
+            m,
+            "--measured",
+            "m.csv",
+            "--cache",
+            "c",
+            "--plan",
+            plan,
+            "--sigma-rel",
+            "0.1",
+            "--no-search",
+            "--no-plots",
+        ];
+        args.extend_from_slice(extra);
+        let o = run_in(d, &args);
+        assert_eq!(o.status.code(), Some(3), "{}", text(&o));
+        let p: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join(plan)).unwrap()).unwrap();
+        let mut v: Vec<f64> = p["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["scenario"]["tension"]["pull_speed_m_s"].as_f64().unwrap())
+            .collect();
+        v.sort_by(f64::total_cmp);
+        v
+    };
+    assert_eq!(planned("p1.json", &[]), [0.02, 0.2]);
+    assert_eq!(planned("p2.json", &["--condition", "test"]), [0.2]);
+}

@@ -210,14 +210,33 @@ fn as_flags(e: cutface::Error) -> cutface::Error {
 /// Each `--where` filter and the rows it left out.
 type Filtered = Vec<(String, usize)>;
 
+/// The condition columns without `--condition`: the usual ones the table has
+/// ([`DEFAULT_CONDITIONS`](cutface::validate::DEFAULT_CONDITIONS)), then those the model reads
+/// (a DEM model's `[map]` columns: a measured table with `pull_speed_m_s` mapped to
+/// `tension.pull_speed_m_s` has tests at two speeds, not one test run twice). None: the usual
+/// ones only (the dataset's own default and its error when the table has none).
+fn default_conditions(table: &cutface::table::Table, spec: &ModelSpec) -> Option<Vec<String>> {
+    let extra = spec.condition_columns();
+    if extra.is_empty() {
+        return None;
+    }
+    let has = |c: &str| table.col(c).is_some();
+    let mut out: Vec<String> = cutface::validate::DEFAULT_CONDITIONS
+        .iter()
+        .filter(|c| has(c))
+        .map(|c| c.to_string())
+        .collect();
+    for c in extra {
+        if has(&c) && !out.contains(&c) {
+            out.push(c);
+        }
+    }
+    (!out.is_empty()).then_some(out)
+}
+
 /// Phase 2: resolve files into the library configuration.
 fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options, Filtered)> {
     let measured = a.measured.as_ref().expect("required by clap");
-    let roles = Roles {
-        conditions: (!a.condition.is_empty()).then(|| a.condition.clone()),
-        covariates: (!a.covariate.is_empty()).then(|| a.covariate.clone()),
-        observables: None,
-    };
     let mut table = cutface::table::Table::read_csv(measured)?;
     let mut filtered_out = Vec::new();
     for f in &a.filter {
@@ -225,12 +244,21 @@ fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options, Fil
         filtered_out.push((f.clone(), dropped));
         table = t;
     }
-    let data = Dataset::from_table(&table, &roles)?;
     let mut spec = match a.model.as_str() {
         "analytic" => ModelSpec::analytic(),
         m if m.starts_with("table:") => ModelSpec::table(std::path::Path::new(&m[6..]))?,
         m => ModelSpec::load(std::path::Path::new(m))?,
     };
+    let roles = Roles {
+        conditions: if a.condition.is_empty() {
+            default_conditions(&table, &spec)
+        } else {
+            Some(a.condition.clone())
+        },
+        covariates: (!a.covariate.is_empty()).then(|| a.covariate.clone()),
+        observables: None,
+    };
+    let data = Dataset::from_table(&table, &roles)?;
     for f in &a.effects {
         spec.add_user_effects(load_effects_file(f)?)?;
     }

@@ -377,6 +377,18 @@ impl ModelSpec {
         }
     }
 
+    /// The condition columns the model itself reads, beyond the usual ones: a DEM model's
+    /// scenario column and the columns of its `[map]` (each sets a scenario key, so rows that
+    /// differ in one are different runs). Empty for other models.
+    pub fn condition_columns(&self) -> Vec<String> {
+        match &self.kind {
+            ModelKind::Dem(d) => std::iter::once(d.scenario_column.clone())
+                .chain(d.map.iter().map(|(c, _)| c.clone()))
+                .collect(),
+            _ => Vec::new(),
+        }
+    }
+
     /// Makes a DEM model print a line before each batch of new runs (no effect on others).
     pub fn set_dem_progress(&mut self, on: bool) {
         if let ModelKind::Dem(d) = &mut self.kind {
