@@ -26,6 +26,27 @@ pub fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// CPU time this process has used so far (user + system, all its threads), s; NaN where
+/// /proc is not there. From `/proc/self/stat` (fields 14 and 15, in clock ticks of 1/100 s:
+/// Linux's user-visible `USER_HZ`), so it resolves 10 ms. On a shared machine it is steadier
+/// than the wall clock: a thread the scheduler parks costs wall time, not CPU time.
+pub fn cpu_seconds() -> f64 {
+    let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // The command name (field 2) is in parentheses and may hold spaces: count after it.
+    let Some(rest) = s.rfind(')').map(|k| &s[k + 1..]) else {
+        return f64::NAN;
+    };
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    // `rest` starts at field 3 (state): utime is field 14, stime 15.
+    match (
+        f.get(11).and_then(|v| v.parse::<f64>().ok()),
+        f.get(12).and_then(|v| v.parse::<f64>().ok()),
+    ) {
+        (Some(u), Some(k)) => (u + k) / 100.0,
+        _ => f64::NAN,
+    }
+}
+
 /// This process's resident set now (VmRSS), MB; NaN where /proc is not there.
 pub fn rss_mb() -> f64 {
     let s = std::fs::read_to_string("/proc/self/status").unwrap_or_default();

@@ -122,6 +122,11 @@ fn fmt_rates(v: &[f64]) -> String {
     format!("[{}]", v.join(", "))
 }
 
+fn fmt_us(v: &[f64]) -> String {
+    let v: Vec<String> = v.iter().map(|r| format!("{r:.0}")).collect();
+    format!("[{}]", v.join(", "))
+}
+
 /// The like-for-like peer, side by side: tests/bench/blade_yade.py on the box blade and two
 /// anvils (the same particles, bonds, dt and force-only bond law in Yade 2023 and cutface; a
 /// short loading run to read Yade's contact stiffnesses, then 2,000 steps per code, alternating
@@ -399,6 +404,9 @@ fn main() {
         }
     }
     let mut rates = [Vec::new(), Vec::new()];
+    // CPU µs per step of each repeat (all the process's threads): the steadier figure for
+    // comparing two builds on a shared machine, at 1 thread above all.
+    let mut cpu_us = [Vec::new(), Vec::new()];
     let mut yade_rates = [Vec::new(), Vec::new()];
     let mut last_timers = [None, None];
     for round in 0..repeats.max(yade_repeats) {
@@ -407,10 +415,12 @@ fn main() {
             for (k, threads) in [1usize, 2].into_iter().enumerate() {
                 let mut s = prep.system.clone();
                 let mut st = Stepper::new(threads).unwrap();
+                let c0 = common::cpu_seconds();
                 let t = Instant::now();
                 st.steps(&mut s, steps).expect("finite");
                 let dt = t.elapsed().as_secs_f64();
                 rates[k].push(steps as f64 * n as f64 / dt);
+                cpu_us[k].push(1e6 * (common::cpu_seconds() - c0) / steps as f64);
                 last_timers[k] = Some(st.timers);
             }
         }
@@ -434,6 +444,13 @@ fn main() {
     println!("         1        {r1:.3e}   {}", fmt_rates(&rates[0]));
     println!("         2        {r2:.3e}   {}", fmt_rates(&rates[1]));
     println!("ratio 2/1 threads: {:.2}", r2 / r1);
+    println!(
+        "CPU µs per step (all threads; median, repeats): 1 thread {:.0} {}, 2 threads {:.0} {}",
+        common::median(cpu_us[0].clone()),
+        fmt_us(&cpu_us[0]),
+        common::median(cpu_us[1].clone()),
+        fmt_us(&cpu_us[1])
+    );
     for (k, t) in last_timers.iter().enumerate() {
         let t = t.unwrap();
         let per = |d: std::time::Duration| 1e6 * d.as_secs_f64() / t.steps as f64;
