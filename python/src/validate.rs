@@ -124,11 +124,6 @@ pub fn validate<'py>(
             cutface::safe_out::check(&out.join("report.json")).map_err(s)?;
         }
         // Phase 2: the data, the model and its effects, as the command resolves them.
-        let roles = Roles {
-            conditions: (!condition.is_empty()).then(|| condition.clone()),
-            covariates: (!covariate.is_empty()).then(|| covariate.clone()),
-            observables: None,
-        };
         let mut table = table;
         let mut filtered_out = Vec::new();
         for f in &filters {
@@ -138,7 +133,6 @@ pub fn validate<'py>(
             filtered_out.push((f.clone(), dropped));
             table = t;
         }
-        let data = Dataset::from_table(&table, &roles).map_err(s)?;
         // `model = "dem"` files run the DEM: its constructor lives in the experiment layer.
         cutface::experiment::dem_model::register();
         let mut spec = match model.as_str() {
@@ -146,6 +140,13 @@ pub fn validate<'py>(
             m if m.starts_with("table:") => ModelSpec::table(Path::new(&m[6..])).map_err(s)?,
             m => ModelSpec::load(Path::new(m)).map_err(s)?,
         };
+        let roles = Roles {
+            conditions: (!condition.is_empty()).then(|| condition.clone()),
+            model_conditions: spec.condition_columns(),
+            covariates: (!covariate.is_empty()).then(|| covariate.clone()),
+            observables: None,
+        };
+        let data = Dataset::from_table(&table, &roles).map_err(s)?;
         for f in &effects {
             spec.add_user_effects(load_effects_file(f).map_err(s)?)
                 .map_err(s)?;

@@ -210,30 +210,6 @@ fn as_flags(e: cutface::Error) -> cutface::Error {
 /// Each `--where` filter and the rows it left out.
 type Filtered = Vec<(String, usize)>;
 
-/// The condition columns without `--condition`: the usual ones the table has
-/// ([`DEFAULT_CONDITIONS`](cutface::validate::DEFAULT_CONDITIONS)), then those the model reads
-/// (a DEM model's `[map]` columns: a measured table with `pull_speed_m_s` mapped to
-/// `tension.pull_speed_m_s` has tests at two speeds, not one test run twice). None: the usual
-/// ones only (the dataset's own default and its error when the table has none).
-fn default_conditions(table: &cutface::table::Table, spec: &ModelSpec) -> Option<Vec<String>> {
-    let extra = spec.condition_columns();
-    if extra.is_empty() {
-        return None;
-    }
-    let has = |c: &str| table.col(c).is_some();
-    let mut out: Vec<String> = cutface::validate::DEFAULT_CONDITIONS
-        .iter()
-        .filter(|c| has(c))
-        .map(|c| c.to_string())
-        .collect();
-    for c in extra {
-        if has(&c) && !out.contains(&c) {
-            out.push(c);
-        }
-    }
-    (!out.is_empty()).then_some(out)
-}
-
 /// Phase 2: resolve files into the library configuration.
 fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options, Filtered)> {
     let measured = a.measured.as_ref().expect("required by clap");
@@ -250,11 +226,8 @@ fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options, Fil
         m => ModelSpec::load(std::path::Path::new(m))?,
     };
     let roles = Roles {
-        conditions: if a.condition.is_empty() {
-            default_conditions(&table, &spec)
-        } else {
-            Some(a.condition.clone())
-        },
+        conditions: (!a.condition.is_empty()).then(|| a.condition.clone()),
+        model_conditions: spec.condition_columns(),
         covariates: (!a.covariate.is_empty()).then(|| a.covariate.clone()),
         observables: None,
     };

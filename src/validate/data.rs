@@ -35,8 +35,15 @@ pub const BOOKKEEPING: &[&str] = &[
 /// Which columns play which role. `None` means "the default".
 #[derive(Debug, Clone, Default)]
 pub struct Roles {
-    /// Condition columns (default: those of [`DEFAULT_CONDITIONS`] the table has).
+    /// Condition columns (default: those of [`DEFAULT_CONDITIONS`] the table has, then those
+    /// of `model_conditions` it has).
     pub conditions: Option<Vec<String>>,
+    /// Columns the model itself reads as conditions (a DEM model's scenario column and `[map]`
+    /// columns: [`ModelSpec::condition_columns`](crate::model::ModelSpec::condition_columns)),
+    /// added to the default conditions when the table has them — a table with
+    /// `pull_speed_m_s` mapped to `tension.pull_speed_m_s` holds tensile tests at two speeds,
+    /// not one test measured twice. Ignored when `conditions` is given.
+    pub model_conditions: Vec<String>,
     /// Covariate columns (default: every other numeric column that is neither an observable,
     /// nor bookkeeping or a figure of the scores/forces tables, nor an uncertainty `*_sd`).
     pub covariates: Option<Vec<String>>,
@@ -220,11 +227,19 @@ impl Dataset {
                 }
                 c.clone()
             }
-            None => DEFAULT_CONDITIONS
-                .iter()
-                .filter(|c| col(t, c).is_some())
-                .map(|s| s.to_string())
-                .collect(),
+            None => {
+                let mut c: Vec<String> = Vec::new();
+                for x in DEFAULT_CONDITIONS
+                    .iter()
+                    .copied()
+                    .chain(roles.model_conditions.iter().map(String::as_str))
+                {
+                    if col(t, x).is_some() && !c.iter().any(|y| y == x) {
+                        c.push(x.to_string());
+                    }
+                }
+                c
+            }
         };
         if conditions.is_empty() {
             return Err(Error::column(
@@ -442,6 +457,32 @@ mod tests {
             .vars
             .get(d.vars.index("moisture_pct").unwrap(), 1)
             .is_nan());
+    }
+
+    #[test]
+    fn the_models_own_condition_columns_join_the_defaults_when_present() {
+        let csv = "test,pull_speed_m_s,peak_force_n\ntension,0.2,6\ntension,0.02,5\n";
+        let t = Table::parse_csv(Path::new("m.csv"), csv.as_bytes()).unwrap();
+        let d = Dataset::from_table(&t, &Roles::default()).unwrap();
+        assert_eq!(d.conditions, ["test"]);
+        assert_eq!(d.n_conditions(), 1);
+        let model = Roles {
+            // `test` twice (a default and the model's scenario column), `feed_m_s` absent.
+            model_conditions: vec!["test".into(), "pull_speed_m_s".into(), "feed_m_s".into()],
+            ..Roles::default()
+        };
+        let d = Dataset::from_table(&t, &model).unwrap();
+        assert_eq!(d.conditions, ["test", "pull_speed_m_s"]);
+        assert_eq!(d.n_conditions(), 2);
+        // `conditions` given: exactly those.
+        let exact = Roles {
+            conditions: Some(vec!["test".into()]),
+            ..model
+        };
+        assert_eq!(
+            Dataset::from_table(&t, &exact).unwrap().conditions,
+            ["test"]
+        );
     }
 
     #[test]
