@@ -724,9 +724,8 @@ fn kernel<const STRESS: bool, const VISCOUS: bool>(b: &mut Batch, s: &StateBlock
         };
         let mut shear = rot(get(&s.shear, k));
         let mut bend = rot(get(&s.bend, k));
-        let gap_half = 0.5 * (dist - b.r0[k] - b.r1[k]);
-        let (ai, aj) = (b.r0[k] + gap_half, b.r1[k] + gap_half);
-        let v_rel = get(&b.v1, k) - get(&b.v0, k) - (w1 * aj + w0 * ai).cross(n);
+        let (ai, aj) = contact_arms(dist, [b.r0[k], b.r1[k]]);
+        let v_rel = rel_velocity([get(&b.v0, k), get(&b.v1, k)], [w0, w1], (ai, aj), n);
         let vn = v_rel.dot(n);
         let vt = v_rel - n * vn;
         let w_rel = w1 - w0;
