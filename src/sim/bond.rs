@@ -1247,8 +1247,8 @@ mod tests {
             w: [Vec3::ZERO; 2],
             r: [r; 2],
         };
-        let st = &mut b.state.get(0);
-        bond_update(&e, &link, p, BreakCriterion::Force, false, 1e-6, st);
+        let mut st = b.state.get(0);
+        bond_update(&e, &link, p, BreakCriterion::Force, false, 1e-6, &mut st);
         let energy = bond_energy(
             r,
             link.axial_weight,
