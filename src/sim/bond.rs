@@ -385,16 +385,6 @@ impl BondStates {
     }
 }
 
-impl From<&[BondState]> for BondStates {
-    fn from(v: &[BondState]) -> BondStates {
-        let mut s = BondStates::default();
-        for b in v {
-            s.push(*b);
-        }
-        s
-    }
-}
-
 /// Section properties of a bond of radius `r`: (A, I, J).
 #[inline(always)]
 pub fn bond_section(r: f64) -> (f64, f64, f64) {
