@@ -611,6 +611,34 @@ fn the_workbench_finds_a_hidden_dem_effect_and_none_in_a_null_set() {
     assert!(supported.is_empty(), "null set, supported: {supported:?}");
 }
 
+/// `validate --plan` of `model` on `measured` in `d` (the run cache `c`, 10 % noise, no
+/// candidate search), plus `extra`: writes the runs it needs to `plan` and makes none.
+fn plan_validate(
+    d: &Path,
+    model: &str,
+    measured: &str,
+    plan: &str,
+    extra: &[&str],
+) -> std::process::Output {
+    let mut args = vec![
+        "validate",
+        "--model",
+        model,
+        "--measured",
+        measured,
+        "--cache",
+        "c",
+        "--plan",
+        plan,
+        "--sigma-rel",
+        "0.1",
+        "--no-search",
+        "--no-plots",
+    ];
+    args.extend_from_slice(extra);
+    run_in(d, &args)
+}
+
 /// The built-in DEM effects of issue 17 act where their keys exist: `blade_edge_radius` sets
 /// `tool.edge_radius_m`, which only a cut's scenario has, so on a model of the cut and the
 /// tensile test it is built in (the tensile test's runs are left as they are) and on the
@@ -630,26 +658,7 @@ fn dem_effects_act_on_the_conditions_whose_scenarios_have_their_keys() {
     let model = model_file(d, 1, "");
     let m = model.to_str().unwrap();
     let validate = |measured: &str, with: &str, plan: &str| {
-        run_in(
-            d,
-            &[
-                "validate",
-                "--model",
-                m,
-                "--measured",
-                measured,
-                "--with",
-                with,
-                "--cache",
-                "c",
-                "--plan",
-                plan,
-                "--sigma-rel",
-                "0.1",
-                "--no-search",
-                "--no-plots",
-            ],
-        )
+        plan_validate(d, m, measured, plan, &["--with", with])
     };
     let e = {
         let o = validate("t.csv", "blade_edge_radius", "p0.json");
@@ -706,23 +715,7 @@ fn a_dem_models_map_columns_are_conditions() {
     .unwrap();
     let m = model.to_str().unwrap();
     let planned = |plan: &str, extra: &[&str]| -> Vec<f64> {
-        let mut args = vec![
-            "validate",
-            "--model",
-            m,
-            "--measured",
-            "m.csv",
-            "--cache",
-            "c",
-            "--plan",
-            plan,
-            "--sigma-rel",
-            "0.1",
-            "--no-search",
-            "--no-plots",
-        ];
-        args.extend_from_slice(extra);
-        let o = run_in(d, &args);
+        let o = plan_validate(d, m, "m.csv", plan, extra);
         assert_eq!(o.status.code(), Some(3), "{}", text(&o));
         let p: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(d.join(plan)).unwrap()).unwrap();
