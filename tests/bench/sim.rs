@@ -117,14 +117,18 @@ fn num(m: &HashMap<String, String>, k: &str) -> f64 {
     m.get(k).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN)
 }
 
-fn fmt_rates(v: &[f64]) -> String {
-    let v: Vec<String> = v.iter().map(|r| format!("{r:.2e}")).collect();
+/// The repeats `v` as `[a, b, c]`, each written by `f`.
+fn fmt_list(v: &[f64], f: impl Fn(f64) -> String) -> String {
+    let v: Vec<String> = v.iter().map(|&r| f(r)).collect();
     format!("[{}]", v.join(", "))
 }
 
+fn fmt_rates(v: &[f64]) -> String {
+    fmt_list(v, |r| format!("{r:.2e}"))
+}
+
 fn fmt_us(v: &[f64]) -> String {
-    let v: Vec<String> = v.iter().map(|r| format!("{r:.0}")).collect();
-    format!("[{}]", v.join(", "))
+    fmt_list(v, |r| format!("{r:.0}"))
 }
 
 /// The like-for-like peer, side by side: tests/bench/blade_yade.py on the box blade and two
