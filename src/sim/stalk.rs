@@ -279,11 +279,13 @@ impl StalkSpec {
         let band = self.band_z_m();
         for (layer, l, r_in, r_out) in self.shells() {
             let r = 0.5 * l.sphere_diameter_m;
-            let rings = ring_radii(layer, r, r_in, r_out, false);
-            let cap: usize = rings.iter().map(|&x| capacity(r, x)).sum();
+            let key = format!("stalk.{}.count", layer.key());
             let planes = ((self.length_m / (2.0 * r)).floor() as usize).max(1);
             let pitch = self.length_m / planes as f64;
             let per_plane = l.count as f64 / planes as f64;
+            let rings = ring_radii(layer, r, r_in, r_out, false, per_plane)
+                .map_err(|n| too_few(&key, l.count, n, planes, r))?;
+            let cap: usize = rings.iter().map(|&x| capacity(r, x)).sum();
             if per_plane > cap as f64 + 0.5 {
                 return Err(Error::param(
                     format!("stalk.{}.count", layer.key()),
@@ -315,8 +317,6 @@ impl StalkSpec {
             }
             if let (Some(b), Some(_)) = (self.band, band) {
                 let rf = 0.5 * b.sphere_diameter_m;
-                let fine = ring_radii(layer, rf, r_in, r_out, true);
-                let cap_f: usize = fine.iter().map(|&x| capacity(rf, x)).sum();
                 // The layer's solid fraction, kept in the band (so is its density).
                 let n_c: usize = counts.iter().sum();
                 let shell = std::f64::consts::PI * (r_out * r_out - r_in * r_in);
@@ -324,6 +324,11 @@ impl StalkSpec {
                 let planes_f = (((gap_hi - gap_lo) / (2.0 * rf)).floor() as usize).max(1);
                 let pitch_f = (gap_hi - gap_lo) / planes_f as f64;
                 let per_plane_f = phi * pitch_f * shell / sphere_volume(rf);
+                let fine = ring_radii(layer, rf, r_in, r_out, true, per_plane_f).map_err(|n| {
+                    let want = (per_plane_f * planes_f as f64).round() as usize;
+                    too_few("stalk.band.sphere_diameter_m", want, n, planes_f, rf)
+                })?;
+                let cap_f: usize = fine.iter().map(|&x| capacity(rf, x)).sum();
                 let counts_f = ring_counts(rf, &fine, (per_plane_f / cap_f as f64).min(1.0));
                 for m in 0..planes_f {
                     let z = gap_lo + (m as f64 + 0.5) * pitch_f;
@@ -467,7 +472,27 @@ fn sphere_volume(r: f64) -> f64 {
 /// Ring radii of a layer's shell from the outside in, one sphere diameter apart: one ring for
 /// an epidermal layer at the study's size, as many as fit when `all` (the band) and for IP,
 /// which also gets a sphere on the axis when there is room.
-fn ring_radii(layer: Layer, r: f64, r_in: f64, r_out: f64, all: bool) -> Vec<f64> {
+///
+/// Every ring takes at least one sphere a plane, so a layer with more rings than 1.1 ×
+/// `per_plane` (its spheres a plane) would get over a tenth more spheres than its count: then
+/// `Err` with the
+/// number of rings it would have had (worked out, not built: a metre-wide stalk of
+/// millimetre spheres has a million).
+fn ring_radii(
+    layer: Layer,
+    r: f64,
+    r_in: f64,
+    r_out: f64,
+    all: bool,
+    per_plane: f64,
+) -> std::result::Result<Vec<f64>, f64> {
+    let many = layer == Layer::Ip || all;
+    if many {
+        let n = ((r_out - r - (r_in + r)) / (2.0 * r)).floor().max(0.0) + 1.0;
+        if n > 1.1 * per_plane {
+            return Err(n);
+        }
+    }
     let mut rings = Vec::new();
     let mut rho = r_out - r;
     while rho >= r_in + r - 1e-12 {
@@ -480,7 +505,25 @@ fn ring_radii(layer: Layer, r: f64, r_in: f64, r_out: f64, all: bool) -> Vec<f64
     if layer == Layer::Ip && rho > -r && rings.last().is_none_or(|&last| last >= 3.0 * r) {
         rings.push(0.0); // the axis
     }
-    rings
+    if rings.len() as f64 > 1.1 * per_plane {
+        return Err(rings.len() as f64);
+    }
+    Ok(rings)
+}
+
+/// The error of a layer whose count is too small for its rings ([`ring_radii`]): `rings`
+/// rings of spheres of radius `r` on each of `planes` planes.
+fn too_few(key: &str, count: usize, rings: f64, planes: usize, r: f64) -> Error {
+    Error::param(
+        key,
+        format!(
+            "{count} spheres are too few to fill rings: {rings:.0} ring(s) of {:.3e} m spheres on each of \
+             {planes} planes take at least {:.0}, one a ring; give at least that many, larger \
+             spheres, or `stalk.packing = \"random\"`",
+            2.0 * r,
+            rings * planes as f64
+        ),
+    )
 }
 
 /// Spheres of radius `r` that fit on a ring of radius `rho`.
@@ -547,6 +590,72 @@ mod tests {
             assert!((p.pos.x.hypot(p.pos.y) + p.radius) <= 2.75e-3 * (1.0 + 1e-12));
             assert!(p.pos.z - p.radius >= -1e-12 && p.pos.z + p.radius <= 26e-3 + 1e-12);
         }
+    }
+
+    /// Rings give each ring at least one sphere a plane; a count too small for a layer's
+    /// rings used to be rounded up silently (a 1 m wide stalk asked for 24 pith spheres got
+    /// millions, built for minutes). It is refused, naming the key, without building the rings.
+    #[test]
+    fn rings_refuse_a_count_too_small_for_the_layer() {
+        let err = |spec: StalkSpec| spec.generate().unwrap_err().to_string();
+        // 1 m across: the pith's 0.499 m radius holds 1,108 rings of 0.45 mm spheres a plane;
+        // 26 mm long, 57 planes; 1,800 spheres are 31.6 a plane.
+        let wide = StalkSpec {
+            diameter_m: 1.0,
+            el1: LayerSpec {
+                count: 100_000,
+                ..StalkSpec::default().el1
+            },
+            el2: LayerSpec {
+                count: 100_000,
+                ..StalkSpec::default().el2
+            },
+            ..StalkSpec::default()
+        };
+        let e = err(wide);
+        assert!(e.contains("stalk.ip.count"), "{e}");
+        assert!(e.contains("1800 spheres are too few"), "{e}");
+        assert!(e.contains("1108 rings") && e.contains("57 planes"), "{e}");
+        // Enough for the rings: built, one ring or more a sphere's count each.
+        let ok = StalkSpec {
+            diameter_m: 20e-3,
+            length_m: 2e-3,
+            el1: LayerSpec {
+                count: 200,
+                ..StalkSpec::default().el1
+            },
+            el2: LayerSpec {
+                count: 200,
+                ..StalkSpec::default().el2
+            },
+            ip: LayerSpec {
+                count: 200,
+                ..StalkSpec::default().ip
+            },
+            ..StalkSpec::default()
+        };
+        let s = ok.generate().unwrap();
+        let ip = s.iter().filter(|p| p.layer == Layer::Ip).count();
+        assert!((ip as f64 - 200.0).abs() <= 0.1 * 200.0, "IP {ip}");
+        // About 20 rings of 0.45 mm spheres in the 9 mm pith, on 4 planes.
+        let e = err(StalkSpec {
+            ip: LayerSpec { count: 60, ..ok.ip },
+            ..ok
+        });
+        assert!(
+            e.contains("stalk.ip.count") && e.contains("60 spheres are too few"),
+            "{e}"
+        );
+        // An epidermal layer has one ring, so fewer spheres than planes is too few: a 1 m
+        // long stalk has 2,000 planes of 0.5 mm spheres.
+        let e = err(StalkSpec {
+            length_m: 1.0,
+            ..StalkSpec::default()
+        });
+        assert!(
+            e.contains("stalk.el1.count") && e.contains("1400 spheres"),
+            "{e}"
+        );
     }
 
     #[test]
