@@ -174,6 +174,81 @@ pub struct Candidate {
     /// candidates that improve.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
+    /// Whether χ² and the parameters are the model's own fit (false: a linearised surrogate's,
+    /// the candidate not refitted with the simulation).
+    pub exact: bool,
+    /// Degrees of freedom of its fit.
+    pub dof: usize,
+}
+
+/// A supported candidate the data do not tell apart from the first one.
+#[derive(Debug, Clone, Serialize)]
+pub struct Rival {
+    /// Effect name.
+    pub name: String,
+    /// Why it is not ruled out.
+    pub why: String,
+}
+
+/// Supported candidates (after `ranking[first]`, the first supported one) that the data do
+/// not tell apart from it. Nothing in the measurements then says which one is missing, so the
+/// report must not name one alone. A supported candidate is a rival when
+/// - its AIC is within [`AIC_APART`] of the first's (ΔAIC < 4: an Akaike weight at least
+///   e⁻² ≈ 1/7.4 of the first's; it may even fit better, the ranking being by CV), or
+/// - its fit is a linearised surrogate's only (not refitted with the simulation) and its χ²
+///   lies within the noise (below the 99th percentile of χ² on its dof): the surrogate's χ²
+///   is an estimate, so a candidate that already explains the data on it is not ruled out.
+pub fn rivals(ranking: &[Candidate]) -> Vec<Rival> {
+    let Some(first) = ranking.iter().find(|c| c.supported) else {
+        return Vec::new();
+    };
+    ranking
+        .iter()
+        .filter(|c| c.supported && c.name != first.name)
+        .filter_map(|c| {
+            let d = c.delta_aic - first.delta_aic;
+            let p = super::stats::chi2_sf(c.chi2, c.dof.max(1) as f64);
+            let fits = format!(
+                "χ²/dof {} against {}",
+                fmt_f64(round3(c.chi2_dof)),
+                fmt_f64(round3(first.chi2_dof))
+            );
+            let why = if d < 0.0 {
+                format!(
+                    "fits better than the first (AIC {:.2} lower, {fits}): the CV and the AIC \
+                     disagree on which comes first",
+                    -d
+                )
+            } else if d < AIC_APART {
+                format!("AIC only {d:.2} above the first's (apart from {AIC_APART}; {fits})")
+            } else if !c.exact && p >= 0.01 {
+                format!(
+                    "fitted on the linearised model only (not refitted with the simulation), and \
+                     that fit is already within the noise (χ² {} on {} dof, p = {})",
+                    fmt_f64(round3(c.chi2)),
+                    c.dof,
+                    fmt_f64(round3(p))
+                )
+            } else {
+                return None;
+            };
+            Some(Rival {
+                name: c.name.clone(),
+                why,
+            })
+        })
+        .collect()
+}
+
+/// The AIC difference below which two candidates are not told apart.
+pub const AIC_APART: f64 = 4.0;
+
+fn round3(v: f64) -> f64 {
+    if v == 0.0 || !v.is_finite() {
+        return v;
+    }
+    let m = 10f64.powi(2 - v.abs().log10().floor() as i32);
+    (v * m).round() / m
 }
 
 /// A candidate's improvement on packings the fits did not use: the base and the candidate,
@@ -217,6 +292,9 @@ pub struct CandidateSummary {
     pub suggestion: Option<Suggestion>,
     /// How the candidates were fitted (exact or on a linearised model).
     pub strategy: String,
+    /// Supported candidates the data do not tell apart from the first supported one
+    /// ([`rivals`]); empty when it stands out.
+    pub not_told_apart: Vec<Rival>,
 }
 
 /// An effect the user should write: the variable, the share of residual variance it explains,
@@ -665,6 +743,29 @@ impl Report {
                 let _ = writeln!(w, "  not testable here: {n} ({why})");
             }
             match c.ranking.iter().find(|k| k.supported) {
+                Some(k) if !c.not_told_apart.is_empty() => {
+                    let names: Vec<&str> =
+                        c.not_told_apart.iter().map(|r| r.name.as_str()).collect();
+                    let _ = writeln!(
+                        w,
+                        "\nmissing effect: {} — {}\n  NOT TOLD APART from {}: the data are \
+                         explained about as well by each, so they do not say which effect is \
+                         missing; {} is first by CV only.",
+                        k.name,
+                        k.description,
+                        names.join(", "),
+                        k.name
+                    );
+                    for r in &c.not_told_apart {
+                        let _ = writeln!(w, "  - {}: {}", r.name, r.why);
+                    }
+                    let _ = writeln!(
+                        w,
+                        "  Measure a condition where their predictions differ (each one's with \
+                         --with NAME), then validate again; add one: --with {}",
+                        k.name
+                    );
+                }
                 Some(k) => {
                     let _ = writeln!(
                         w,
@@ -703,4 +804,85 @@ impl Report {
 /// Formats a value for a history/JSON cell.
 pub fn cell(v: f64) -> String {
     fmt_f64(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cand(name: &str, chi2: f64, dof: usize, exact: bool, supported: bool) -> Candidate {
+        // One parameter each, against a base χ² of 100: ΔAIC = χ² − 100 + 2.
+        Candidate {
+            name: name.into(),
+            description: String::new(),
+            source: "built-in".into(),
+            k: 1,
+            chi2,
+            chi2_dof: chi2 / dof as f64,
+            delta_aic: chi2 - 100.0 + 2.0,
+            delta_bic: f64::NAN,
+            lrt: f64::NAN,
+            lrt_p: f64::NAN,
+            lrt_p_holm: f64::NAN,
+            cv: f64::NAN,
+            converged: true,
+            supported,
+            params: Vec::new(),
+            runs: None,
+            held_out: None,
+            note: None,
+            exact,
+            dof,
+        }
+    }
+
+    /// The full-stalk hidden-effect bench's ranking (stop 33, `BENCH_CASES=full_axial3`): the
+    /// first by CV (χ² 13.96) is beaten in χ² by the second (9.32, ΔAIC −4.64 against it), and
+    /// the third, the hidden effect, was not refitted and its surrogate's χ² 23.12 on 16 dof is
+    /// within the noise (p = 0.11); the fourth is not supported. Reference values: ΔAIC by
+    /// hand; p = P(χ²₁₆ > 23.12) = 0.1106 (the closed form for even dof, e^(−x/2) Σ_{i<8} (x/2)^i / i!).
+    #[test]
+    fn rivals_are_the_supported_candidates_the_data_do_not_tell_apart() {
+        let ranking = [
+            cand("bond_stiffness", 13.96, 16, true, true),
+            cand("layer_strength", 9.32, 16, true, true),
+            cand("axial_strength", 23.12, 16, false, true),
+            cand("tension_shear_ratio", 39.36, 16, false, false),
+        ];
+        let r = rivals(&ranking);
+        let names: Vec<&str> = r.iter().map(|x| x.name.as_str()).collect();
+        assert_eq!(names, ["layer_strength", "axial_strength"]);
+        assert!(r[0].why.contains("AIC 4.64 lower"), "{}", r[0].why);
+        assert!(r[1].why.contains("p = 0.11"), "{}", r[1].why);
+        // Refitted exactly, the same χ² is 9.16 above the first's AIC: told apart.
+        let mut exact = ranking.clone();
+        exact[2].exact = true;
+        assert_eq!(rivals(&exact).len(), 1);
+        // A surrogate fit outside the noise (χ² 40 on 16 dof: p = 7.7e-4) is ruled out.
+        exact[2] = cand("axial_strength", 40.0, 16, false, true);
+        assert_eq!(rivals(&exact).len(), 1);
+        // AIC 4.04 apart (χ² 18 against 13.96): told apart; 3.94: not.
+        let two = |c2: f64| {
+            rivals(&[
+                cand("a", 13.96, 16, true, true),
+                cand("b", c2, 16, true, true),
+            ])
+            .len()
+        };
+        assert_eq!(two(18.0), 0);
+        assert_eq!(two(17.9), 1);
+        assert!(rivals(&[
+            cand("a", 13.96, 16, true, true),
+            cand("b", 17.9, 16, true, true)
+        ])[0]
+            .why
+            .contains("AIC only 3.94 above"));
+        // Unsupported rivals, or no supported candidate, give none.
+        assert!(rivals(&[cand("a", 5.0, 16, true, false)]).is_empty());
+        assert!(rivals(&[
+            cand("a", 13.0, 16, true, true),
+            cand("b", 12.0, 16, true, false)
+        ])
+        .is_empty());
+    }
 }

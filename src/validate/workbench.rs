@@ -1249,6 +1249,8 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
                 runs,
                 held_out: None,
                 note: None,
+                exact: !linear,
+                dof,
             }
         };
         // A DEM candidate: the model with the effect built in, started at the base fit and
@@ -1422,6 +1424,8 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
                 c.lrt = (base.out.chi2 - f.out.chi2).max(0.0) / phi;
                 c.lrt_p = chi2_sf(c.lrt, c.k as f64);
                 c.converged = f.out.converged;
+                c.exact = true;
+                c.dof = dof;
                 if f.out.chi2 >= base.out.chi2 * (1.0 - 1e-9) {
                     c.note = Some(format!(
                         "the exact refit found no improvement on the base model (χ² {:.2} \
@@ -1549,7 +1553,9 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
         } else {
             suggest_effect(&covariates, &tried, opts.alpha, &vars, &usable)
         };
+        let not_told_apart = rivals(&ranking);
         Some(CandidateSummary {
+            not_told_apart,
             folds: opts.folds,
             alpha: opts.alpha,
             base_cv,

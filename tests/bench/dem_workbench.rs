@@ -195,6 +195,8 @@ fn main() {
                 || l.trim_start().starts_with(|c: char| c.is_ascii_digit())
                 || l.starts_with("  -    (model")
                 || l.starts_with("missing effect")
+                || l.starts_with("  NOT TOLD APART")
+                || l.starts_with("  - ")
                 || l.starts_with("no candidate effect")
                 || l.starts_with("  held out:")
         }) {
