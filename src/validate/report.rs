@@ -190,8 +190,8 @@ pub struct Rival {
     pub why: String,
 }
 
-/// Supported candidates (after `ranking[first]`, the first supported one) that the data do
-/// not tell apart from it. Nothing in the measurements then says which one is missing, so the
+/// The supported candidates of `ranking` (best first) that the data do not tell apart from
+/// the first supported one. Nothing in the measurements then says which one is missing, so the
 /// report must not name one alone. A supported candidate is a rival when
 /// - its AIC is within [`AIC_APART`] of the first's (ΔAIC < 4: an Akaike weight at least
 ///   e⁻² ≈ 1/7.4 of the first's; it may even fit better, the ranking being by CV), or
@@ -208,11 +208,7 @@ pub fn rivals(ranking: &[Candidate]) -> Vec<Rival> {
         .filter_map(|c| {
             let d = c.delta_aic - first.delta_aic;
             let p = super::stats::chi2_sf(c.chi2, c.dof.max(1) as f64);
-            let fits = format!(
-                "χ²/dof {} against {}",
-                fmt_f64(round3(c.chi2_dof)),
-                fmt_f64(round3(first.chi2_dof))
-            );
+            let fits = format!("χ²/dof {} against {}", num(c.chi2_dof), num(first.chi2_dof));
             let why = if d < 0.0 {
                 format!(
                     "fits better than the first (AIC {:.2} lower, {fits}): the CV and the AIC \
@@ -220,14 +216,16 @@ pub fn rivals(ranking: &[Candidate]) -> Vec<Rival> {
                     -d
                 )
             } else if d < AIC_APART {
-                format!("AIC only {d:.2} above the first's (apart from {AIC_APART}; {fits})")
+                format!(
+                    "AIC only {d:.2} above the first's ({AIC_APART} would tell them apart; {fits})"
+                )
             } else if !c.exact && p >= 0.01 {
                 format!(
                     "fitted on the linearised model only (not refitted with the simulation), and \
                      that fit is already within the noise (χ² {} on {} dof, p = {})",
-                    fmt_f64(round3(c.chi2)),
+                    num(c.chi2),
                     c.dof,
-                    fmt_f64(round3(p))
+                    pval(p)
                 )
             } else {
                 return None;
@@ -242,14 +240,6 @@ pub fn rivals(ranking: &[Candidate]) -> Vec<Rival> {
 
 /// The AIC difference below which two candidates are not told apart.
 pub const AIC_APART: f64 = 4.0;
-
-fn round3(v: f64) -> f64 {
-    if v == 0.0 || !v.is_finite() {
-        return v;
-    }
-    let m = 10f64.powi(2 - v.abs().log10().floor() as i32);
-    (v * m).round() / m
-}
 
 /// A candidate's improvement on packings the fits did not use: the base and the candidate,
 /// each at its fitted parameters, run on other seeds.
@@ -853,7 +843,7 @@ mod tests {
         let names: Vec<&str> = r.iter().map(|x| x.name.as_str()).collect();
         assert_eq!(names, ["layer_strength", "axial_strength"]);
         assert!(r[0].why.contains("AIC 4.64 lower"), "{}", r[0].why);
-        assert!(r[1].why.contains("p = 0.11"), "{}", r[1].why);
+        assert!(r[1].why.contains("p = 0.111"), "{}", r[1].why);
         // Refitted exactly, the same χ² is 9.16 above the first's AIC: told apart.
         let mut exact = ranking.clone();
         exact[2].exact = true;
