@@ -615,7 +615,7 @@ mod tests {
         let e = err(wide);
         assert!(e.contains("stalk.ip.count"), "{e}");
         assert!(e.contains("1800 spheres are too few"), "{e}");
-        assert!(e.contains("1108 rings") && e.contains("57 planes"), "{e}");
+        assert!(e.contains("1108 ring(s)") && e.contains("57 planes"), "{e}");
         // Enough for the rings: built, one ring or more a sphere's count each.
         let ok = StalkSpec {
             diameter_m: 20e-3,
