@@ -46,6 +46,13 @@ pub struct LayerSpec {
     pub count: usize,
 }
 
+impl LayerSpec {
+    /// An epidermal layer left out: thickness 0 and no spheres.
+    pub fn is_peeled(&self) -> bool {
+        self.thickness_m == 0.0 && self.count == 0
+    }
+}
+
 /// `[stalk.band]`: a band of fine spheres across the stalk (a multi-resolution stalk).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -99,7 +106,8 @@ pub struct StalkSpec {
     /// Seed of the random packing. Default 1.
     pub seed: u64,
     /// Outer epidermal layer. Default 0.5 mm spheres, 0.5 mm thick, 1,400 spheres (27 per
-    /// ring × 52 rings).
+    /// ring × 52 rings). An epidermal layer with `thickness_m = 0` and `count = 0` is absent
+    /// (peeled): with both, the stalk is its parenchyma core, a test of the pith alone.
     pub el1: LayerSpec,
     /// Second epidermal layer. Default 0.5 mm spheres, 0.5 mm thick, 1,300 spheres (25 per
     /// ring, the most that fit, × 52 rings).
@@ -149,8 +157,9 @@ pub struct Sphere {
 }
 
 impl StalkSpec {
-    /// The layers with their shells `(layer, spec, r_in, r_out)`, outside in.
-    fn shells(&self) -> [(Layer, LayerSpec, f64, f64); 3] {
+    /// The layers with their shells `(layer, spec, r_in, r_out)`, outside in; a peeled
+    /// epidermal layer ([`LayerSpec::is_peeled`]) is left out.
+    fn shells(&self) -> Vec<(Layer, LayerSpec, f64, f64)> {
         let r = 0.5 * self.diameter_m;
         let r1 = r - self.el1.thickness_m;
         let r2 = r1 - self.el2.thickness_m;
@@ -159,12 +168,26 @@ impl StalkSpec {
             (Layer::El2, self.el2, r2, r1),
             (Layer::Ip, self.ip, 0.0, r2),
         ]
+        .into_iter()
+        .filter(|(layer, l, ..)| *layer == Layer::Ip || !l.is_peeled())
+        .collect()
     }
 
     /// Checks the geometry; errors name the TOML key.
     pub fn validate(&self) -> Result<()> {
         positive("stalk.diameter_m", self.diameter_m)?;
         positive("stalk.length_m", self.length_m)?;
+        for (layer, l) in [(Layer::El1, self.el1), (Layer::El2, self.el2)] {
+            if l.thickness_m == 0.0 && l.count != 0 {
+                return Err(Error::param(
+                    format!("stalk.{}.count", layer.key()),
+                    format!(
+                        "a layer of thickness 0 is absent (peeled): its count must be 0, got {}",
+                        l.count
+                    ),
+                ));
+            }
+        }
         for (layer, l, r_in, r_out) in self.shells() {
             let k = format!("stalk.{}", layer.key());
             positive(&format!("{k}.sphere_diameter_m"), l.sphere_diameter_m)?;
@@ -221,9 +244,10 @@ impl StalkSpec {
                 return Err(Error::param("stalk.band.center_z_m", "must be finite"));
             }
         }
-        let smallest = [self.el1, self.el2, self.ip]
+        let smallest = self
+            .shells()
             .iter()
-            .map(|l| l.sphere_diameter_m)
+            .map(|(_, l, ..)| l.sphere_diameter_m)
             .fold(f64::INFINITY, f64::min);
         if b.sphere_diameter_m > smallest * (1.0 + 1e-9) {
             return Err(Error::param(
@@ -245,6 +269,9 @@ impl StalkSpec {
             // number of them thick; otherwise a gap wider than the bond reach is left at the
             // layer's inner side and the layers come apart (measured: 0.18 mm in 0.5 mm).
             for (layer, l) in [(Layer::El1, self.el1), (Layer::El2, self.el2)] {
+                if l.is_peeled() {
+                    continue;
+                }
                 let k = (l.thickness_m / b.sphere_diameter_m).round().max(1.0);
                 if (l.thickness_m - k * b.sphere_diameter_m).abs() > 0.02 * b.sphere_diameter_m {
                     return Err(Error::param(
@@ -656,6 +683,64 @@ mod tests {
             e.contains("stalk.el1.count") && e.contains("1400 spheres"),
             "{e}"
         );
+    }
+
+    /// A stalk with both epidermal layers peeled is its parenchyma core: only IP spheres, as
+    /// many as asked for, inside the core's radius and overlap-free; a layer of thickness 0
+    /// that still asks for spheres is refused, naming its count.
+    #[test]
+    fn peeled_epidermal_layers_leave_the_pith_core() {
+        let peeled = LayerSpec {
+            sphere_diameter_m: 0.5e-3,
+            thickness_m: 0.0,
+            count: 0,
+        };
+        let spec = StalkSpec {
+            diameter_m: 3.5e-3,
+            length_m: 4e-3,
+            packing: Packing::Random,
+            seed: 3,
+            el1: peeled,
+            el2: peeled,
+            ip: LayerSpec {
+                count: 250,
+                ..StalkSpec::default().ip
+            },
+            ..StalkSpec::default()
+        };
+        let s = spec.generate().unwrap();
+        assert_eq!(s.len(), 250);
+        assert!(s.iter().all(|p| p.layer == Layer::Ip));
+        let r_max = s
+            .iter()
+            .map(|p| p.pos.x.hypot(p.pos.y) + p.radius)
+            .fold(0.0, f64::max);
+        assert!(r_max <= 1.75e-3 * (1.0 + 1e-9), "{r_max}");
+        let pos: Vec<Vec3> = s.iter().map(|p| p.pos).collect();
+        let rad: Vec<f64> = s.iter().map(|p| p.radius * 0.99).collect();
+        assert!(pairs_within(&pos, &rad, 1.0, 0.0).is_empty());
+        // The rings packing too: one peeled layer, the other kept.
+        let rings = StalkSpec {
+            packing: Packing::Rings,
+            el2: LayerSpec {
+                count: 170,
+                ..StalkSpec::default().el2
+            },
+            diameter_m: 4.5e-3,
+            ..spec
+        };
+        let s = rings.generate().unwrap();
+        assert!(s.iter().all(|p| p.layer != Layer::El1));
+        assert!(s.iter().any(|p| p.layer == Layer::El2));
+        let bad = StalkSpec {
+            el1: LayerSpec {
+                count: 10,
+                ..peeled
+            },
+            ..spec
+        };
+        let e = bad.generate().unwrap_err().to_string();
+        assert!(e.contains("stalk.el1.count") && e.contains("absent"), "{e}");
     }
 
     #[test]
