@@ -23,6 +23,9 @@ use crate::error::{Error, Result};
 pub struct Measured {
     /// The peak force the calibration aims at, N.
     pub peak_n: f64,
+    /// The loading body's travel at that peak, m (a tensile test: the elongation at the
+    /// peak); NaN for a cut, whose path is not one travel.
+    pub travel_at_peak_m: f64,
     /// Wall-clock time of the run, s.
     pub wall_s: f64,
     /// How the run ended.
@@ -40,6 +43,7 @@ pub fn measure_peak(sc: &Scenario, base: &Path, threads: usize) -> Result<Measur
             let r = run(&mut prep, opts)?;
             Ok(Measured {
                 peak_n: r.peak_force_n,
+                travel_at_peak_m: r.travel_at_peak_m,
                 wall_s: r.run.wall_s,
                 status: r.run.status,
             })
@@ -48,6 +52,7 @@ pub fn measure_peak(sc: &Scenario, base: &Path, threads: usize) -> Result<Measur
             let r = run_cut(&mut prep, opts)?;
             Ok(Measured {
                 peak_n: r.peaks.resultant_n,
+                travel_at_peak_m: f64::NAN,
                 wall_s: r.run.wall_s,
                 status: r.run.status,
             })
@@ -534,6 +539,7 @@ mod tests {
                 };
                 Ok(Measured {
                     peak_n: peak,
+                    travel_at_peak_m: f64::NAN,
                     wall_s: 0.0,
                     status: RunStatus::Completed,
                 })

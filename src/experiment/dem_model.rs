@@ -22,6 +22,10 @@ use crate::table::{fmt_f64, Table};
 use rayon::prelude::*;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
+
+/// The result columns of a force test's run (the bench, tensile, compression and shear
+/// tests; [`super::sweep::run_one`]): the peak force and the loading body's travel at it.
+pub const FORCE_TEST_COLUMNS: &[&str] = &["peak_force_n", "travel_at_peak_mm"];
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
@@ -512,7 +516,9 @@ impl DemModel {
     /// test's rows) is left to the prediction: it has no value there.
     fn check_columns(&self) -> Result<()> {
         for (o, col) in self.cfg.observables.iter().zip(&self.cfg.columns) {
-            if col == "peak_force_n" || cut::RESULT_COLUMNS.contains(&col.as_str()) {
+            if FORCE_TEST_COLUMNS.contains(&col.as_str())
+                || cut::RESULT_COLUMNS.contains(&col.as_str())
+            {
                 continue;
             }
             let key = if o == col {
@@ -533,8 +539,9 @@ impl DemModel {
             return Err(Error::param(
                 key,
                 format!(
-                    "`{o}` is read from the result column `{col}`, which no run writes (a cut: {}; a force test: peak_force_n); map it with `[observe] {o} = \"column\"`",
-                    outputs.join(", ")
+                    "`{o}` is read from the result column `{col}`, which no run writes (a cut: {}; a force test: {}); map it with `[observe] {o} = \"column\"`",
+                    outputs.join(", "),
+                    FORCE_TEST_COLUMNS.join(", ")
                 ),
             ));
         }

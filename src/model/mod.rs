@@ -272,6 +272,7 @@ pub const OBSERVABLE_PATTERNS: &[&str] = &[
     "h2_incomplete",
     "h3_oblique",
     "time_to_peak_s",
+    "travel_at_peak_mm",
     "energy_j",
     "impulse_n_s",
 ];

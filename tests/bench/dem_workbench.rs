@@ -17,12 +17,18 @@
 //! - `full_axial3`, `full_null`: as `axial3` and `null` on the study's stalk
 //!   (`fixtures/workbench/full/`: the cut on the 5.5 mm × 26 mm stalk of about 4,500 spheres,
 //!   the tensile and compression tests on a 12 mm piece of it; runs of 14–60 s, so hours).
+//! - `full_tests_axial3`, `full_tests_null`: the same hidden effect and null set on the study's
+//!   stalk's calibration tests alone (`fixtures/workbench/full/dem_tests.toml`: the tensile
+//!   and compression tests of the 12 mm piece and the tensile test of its pith core, peak force
+//!   and travel at the peak; runs of 6–16 s): the tests that tell the three effects of
+//!   `full_axial3` apart (stop 34).
 //!
 //! Commands:
 //!
 //!     cargo bench --bench dem_workbench            # ~30 min on 2 cores
 //!     BENCH_CASES=rate,null_rates cargo bench --bench dem_workbench
 //!     BENCH_CASES=full_axial3,full_null cargo bench --bench dem_workbench   # ~2–3 h
+//!     BENCH_CASES=full_tests_axial3,full_tests_null cargo bench --bench dem_workbench
 //!
 //! Env: CUTFACE_BENCH_DIR keeps the cache between runs (default: a temporary folder).
 
@@ -67,9 +73,14 @@ fn main() {
     let wb = root.join("fixtures/workbench");
     // The model file of `dir` (small stalk: fixtures/workbench; the study's stalk: its
     // `full/`) written into the bench folder as `file`, its scenarios by absolute path.
-    let write_model = |dir: &Path, file: &str| {
-        let mut model = std::fs::read_to_string(dir.join("dem.toml")).expect("dem.toml");
-        for s in ["cut.toml", "tension.toml", "compression.toml"] {
+    let write_model = |dir: &Path, src: &str, file: &str| {
+        let mut model = std::fs::read_to_string(dir.join(src)).expect("model file");
+        for s in [
+            "cut.toml",
+            "tension.toml",
+            "compression.toml",
+            "tension_pith.toml",
+        ] {
             model = model.replace(
                 &format!("\"{s}\""),
                 &format!("\"{}\"", dir.join(s).display()),
@@ -77,8 +88,9 @@ fn main() {
         }
         std::fs::write(d.join(file), model).expect("model");
     };
-    write_model(&wb, "dem.toml");
-    write_model(&wb.join("full"), "dem_full.toml");
+    write_model(&wb, "dem.toml", "dem.toml");
+    write_model(&wb.join("full"), "dem.toml", "dem_full.toml");
+    write_model(&wb.join("full"), "dem_tests.toml", "dem_full_tests.toml");
     let four = [
         "axial_strength",
         "tension_shear_ratio",
@@ -129,6 +141,20 @@ fn main() {
             four,
         ),
         case("full_null", "dem_full.toml", "conditions.csv", None, four),
+        case(
+            "full_tests_axial3",
+            "dem_full_tests.toml",
+            "full/conditions_tests.csv",
+            Some("axial_strength=3"),
+            four,
+        ),
+        case(
+            "full_tests_null",
+            "dem_full_tests.toml",
+            "full/conditions_tests.csv",
+            None,
+            four,
+        ),
     ];
     let chosen =
         std::env::var("BENCH_CASES").unwrap_or_else(|_| "axial3,null,rate,null_rates".into());

@@ -432,6 +432,10 @@ pub fn run_one(
     let mut row = cond.to_vec();
     row.extend([
         ("peak_force_n".to_string(), fmt_f64(m.peak_n)),
+        (
+            "travel_at_peak_mm".to_string(),
+            fmt_f64(1e3 * m.travel_at_peak_m),
+        ),
         ("wall_s".to_string(), fmt_f64(m.wall_s)),
         ("status".to_string(), status),
     ]);
