@@ -439,6 +439,125 @@ fn effect_outside_the_library_is_recovered_by_a_user_formula() {
     }
 }
 
+/// Two effects the measured temperatures (12–30 °C) do not tell apart — forces falling
+/// linearly, 1 − c·ΔT (the truth), and exponentially, exp(b·ΔT) — are both supported and named
+/// as rivals; `--probe` rows at 25, 50 and 80 °C say where a measurement would separate them.
+/// Hand-computed: the two fits agree to first order (b ≈ −c), so at 25 °C they predict the
+/// same within 1 %, at 80 °C the predictions' ratio is (1 − 60c)/exp(60b) (≈ 0.58 for c =
+/// 0.012) up to the small difference of the refitted strengths; an exact model has no scatter
+/// of its own, so z = |Δ|/σ(one measurement) and 3 SD need ⌈9/z²⌉ measurements.
+#[test]
+fn probes_name_where_a_measurement_would_tell_rivals_apart() {
+    let truth = 0.012;
+    let hidden = parse_effects_toml(
+        "[effect.hidden_temp]\nfactor = \"1 - c * (temperature_c - 20)\"\nparams.c = { lo = -1, hi = 1 }\n",
+        Path::new("hidden.toml"),
+    )
+    .unwrap()
+    .remove(0);
+    let user = parse_effects_toml(
+        "[effect.linear_softening]\nfactor = \"1 - c * (temperature_c - 20)\"\nparams.c = { value = 0, lo = -0.04, hi = 0.04 }\n\
+         [effect.exp_softening]\nfactor = \"exp(b * (temperature_c - 20))\"\nparams.b = { value = 0, lo = -0.2, hi = 0.2 }\n",
+        Path::new("user.toml"),
+    )
+    .unwrap();
+    let d = Design::default();
+    let t = synth::generate(&d, &[(hidden, vec![truth])], 21).unwrap();
+    let mut spec = d.model();
+    spec.add_user_effects(user).unwrap();
+    let data = Dataset::from_table(&t, &Roles::default()).unwrap();
+    // The probe: the first measured row's conditions and covariates at three temperatures.
+    let csv = String::from_utf8(t.to_csv_bytes()).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let it = header
+        .split(',')
+        .position(|c| c == "temperature_c")
+        .unwrap();
+    let mut probe_csv = format!("{header}\n");
+    for temp in ["25", "50", "80"] {
+        let mut r = row.clone();
+        r[it] = temp;
+        probe_csv.push_str(&r.join(","));
+        probe_csv.push('\n');
+    }
+    let probe_t =
+        cutface::table::Table::parse_csv(Path::new("probe.csv"), probe_csv.as_bytes()).unwrap();
+    let probe = Dataset::from_table(
+        &probe_t,
+        &Roles {
+            conditions: Some(data.conditions.clone()),
+            covariates: Some(data.covariates.clone()),
+            observables: Some(Vec::new()),
+            ..Roles::default()
+        },
+    )
+    .unwrap();
+    let opts = Options {
+        candidates: Some(vec!["linear_softening".into(), "exp_softening".into()]),
+        probe: Some(probe),
+        ..Options::default()
+    };
+    let r = validate(&data, &spec, &opts).unwrap().report;
+    let c = r.candidates.unwrap();
+    assert!(c.ranking.iter().all(|k| k.supported), "{:?}", c.ranking);
+    assert_eq!(c.not_told_apart.len(), 1);
+    let (first, rival) = (&c.ranking[0], &c.not_told_apart[0].name);
+    assert!(!c.probes.is_empty());
+    let param = |name: &str| {
+        let k = c.ranking.iter().find(|k| k.name == name).unwrap();
+        let p = ["c", "b"];
+        k.params
+            .iter()
+            .find(|q| p.contains(&q.name.as_str()))
+            .unwrap()
+            .value
+    };
+    let (cl, be) = (param("linear_softening"), param("exp_softening"));
+    assert!(
+        (cl - truth).abs() < 0.003 && (be + truth).abs() < 0.003,
+        "c {cl}, b {be}"
+    );
+    let effect = |name: &str, temp: f64| {
+        if name == "linear_softening" {
+            1.0 - cl * (temp - 20.0)
+        } else {
+            (be * (temp - 20.0)).exp()
+        }
+    };
+    let forces: Vec<&cutface::validate::Probe> = c
+        .probes
+        .iter()
+        .filter(|p| p.observable == "peak_tangential_n")
+        .collect();
+    assert_eq!(forces.len(), 3, "{:?}", c.probes);
+    // Most telling first: 80 °C, then 50, then 25.
+    for (p, temp) in forces.iter().zip(["80", "50", "25"]) {
+        assert!(
+            p.condition.ends_with(&format!("temperature_c={temp}")),
+            "{}",
+            p.condition
+        );
+        assert_eq!((&p.first, &p.rival), (&first.name, rival));
+        assert_eq!((p.first_sd, p.rival_sd), (0.0, 0.0));
+        let sd = p.noise_sd.unwrap();
+        assert!(((p.first_value - p.rival_value).abs() / sd - p.z).abs() < 1e-9 * p.z.max(1.0));
+        let need = (9.0 / (p.z * p.z)).ceil() as usize;
+        assert_eq!(p.replicates_for_3sd, Some(need.max(1)));
+    }
+    let (p80, p25) = (forces[0], forces[2]);
+    assert!(
+        (p25.first_value / p25.rival_value - 1.0).abs() < 0.01,
+        "{p25:?}"
+    );
+    let want = effect(&first.name, 80.0) / effect(rival, 80.0);
+    let got = p80.first_value / p80.rival_value;
+    assert!((got / want - 1.0).abs() < 0.03, "{got} vs {want}");
+    assert!(p80.z > 3.0 && p80.replicates_for_3sd == Some(1), "{p80:?}");
+    assert!(p25.z < 1.0, "{p25:?}");
+}
+
 #[test]
 fn the_resultant_is_reported_not_fitted_and_the_fit_recovers_strengths() {
     let d = Design::default();

@@ -73,6 +73,13 @@ pub struct ValidateArgs {
     /// conditions must be rows of the measurements (their values may be empty).
     #[arg(long, value_name = "FILE")]
     relations: Option<PathBuf>,
+    /// Conditions not measured, to predict (CSV with the measured table's condition and
+    /// covariate columns, no observables): when the supported candidates are not told apart,
+    /// the report predicts the first and each rival there at their fits and says which
+    /// condition and observable would tell them apart, and with how many measurements. A DEM
+    /// model runs its simulation there (counted in the report).
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["synthesize", "history"])]
+    probe: Option<PathBuf>,
     /// DEM models: instead of a validation, make "measurements" with the DEM itself for the
     /// conditions of this CSV (its columns are the condition columns), one row per condition
     /// and seed of `--synth-seeds`, with the `--hidden` DEM effects built in; written to
@@ -245,7 +252,20 @@ fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options, Fil
     for w in &a.with {
         spec.effect(w).map_err(as_flags)?;
     }
+    let probe = match &a.probe {
+        Some(p) => {
+            let roles = Roles {
+                conditions: Some(data.conditions.clone()),
+                model_conditions: Vec::new(),
+                covariates: Some(data.covariates.clone()),
+                observables: Some(Vec::new()),
+            };
+            Some(Dataset::read(p, &roles)?)
+        }
+        None => None,
+    };
     let opts = Options {
+        probe,
         with: a.with.clone(),
         candidates: (!a.candidate.is_empty()).then(|| a.candidate.clone()),
         search: !a.no_search,

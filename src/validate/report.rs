@@ -238,6 +238,52 @@ pub fn rivals(ranking: &[Candidate]) -> Vec<Rival> {
         .collect()
 }
 
+/// The probes' lines: per rival its three most telling conditions and observables.
+fn write_probes(w: &mut String, probes: &[Probe], rivals: &[Rival]) {
+    let _ = writeln!(
+        w,
+        "  where a measurement would tell them apart (--probe; SD of one measurement from the \
+         noise model, the predictions' ± from the seeds):"
+    );
+    for r in rivals {
+        let mine: Vec<&Probe> = probes.iter().filter(|p| p.rival == r.name).collect();
+        if mine.is_empty() {
+            let _ = writeln!(
+                w,
+                "    {}: no probe row predicts an observable for both",
+                r.name
+            );
+            continue;
+        }
+        for p in mine.iter().take(3) {
+            let noise = match p.noise_sd {
+                Some(s) => format!("one measurement ±{}", num(s)),
+                None => "not measured: the seeds' scatter only".into(),
+            };
+            let need = match (p.noise_sd, p.replicates_for_3sd) {
+                (Some(_), Some(n)) => format!("; {n} measurement(s) for 3 SD"),
+                (Some(_), None) => {
+                    "; the seeds' scatter alone keeps them within 3 SD: more seeds".into()
+                }
+                (None, _) => String::new(),
+            };
+            let _ = writeln!(
+                w,
+                "    {} vs {}: {} {}: {} ± {} vs {} ± {} ({noise}): {} SD apart{need}",
+                p.first,
+                p.rival,
+                p.condition,
+                p.observable,
+                num(p.first_value),
+                num(p.first_sd),
+                num(p.rival_value),
+                num(p.rival_sd),
+                num(p.z)
+            );
+        }
+    }
+}
+
 /// The AIC difference below which two candidates are not told apart.
 pub const AIC_APART: f64 = 4.0;
 
@@ -285,6 +331,46 @@ pub struct CandidateSummary {
     /// Supported candidates the data do not tell apart from the first supported one
     /// ([`rivals`]); empty when it stands out.
     pub not_told_apart: Vec<Rival>,
+    /// With `--probe`: the probe rows' predictions of the first and each rival, per rival the
+    /// most telling first ([`Probe`]).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub probes: Vec<Probe>,
+    /// What the probe did not predict, and the runs it made.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub probe_notes: Vec<String>,
+}
+
+/// A condition the measurements do not have (`validate --probe FILE`) where the first
+/// supported candidate and a rival, each at its fit, predict an observable differently: how
+/// many SD apart one measurement there would put them, and how many measurements would put
+/// them 3 SD apart.
+#[derive(Debug, Clone, Serialize)]
+pub struct Probe {
+    /// The first supported candidate.
+    pub first: String,
+    /// The rival.
+    pub rival: String,
+    /// The probe row's condition (`test=tension_pith`).
+    pub condition: String,
+    /// The observable.
+    pub observable: String,
+    /// The first's prediction.
+    pub first_value: f64,
+    /// Its SD from the model's own scatter (a simulation's seeds; 0 for an exact model).
+    pub first_sd: f64,
+    /// The rival's prediction.
+    pub rival_value: f64,
+    /// Its SD from the model's own scatter.
+    pub rival_sd: f64,
+    /// SD of one measurement there: the observable's noise model at the first's prediction;
+    /// None when the observable is not measured (then `z` is the simulations' scatter only).
+    pub noise_sd: Option<f64>,
+    /// |first − rival| / √(noise_sd² + first_sd² + rival_sd²).
+    pub z: f64,
+    /// Measurements there that put the two 3 SD apart (their mean's SD noise_sd/√n); None
+    /// when the noise is unknown or the predictions' own scatter alone keeps them closer
+    /// (more seeds needed).
+    pub replicates_for_3sd: Option<usize>,
 }
 
 /// An effect the user should write: the variable, the share of residual variance it explains,
@@ -749,12 +835,20 @@ impl Report {
                     for r in &c.not_told_apart {
                         let _ = writeln!(w, "  - {}: {}", r.name, r.why);
                     }
-                    let _ = writeln!(
-                        w,
-                        "  Measure a condition where their predictions differ (each one's with \
-                         --with NAME), then validate again; add one: --with {}",
-                        k.name
-                    );
+                    if c.probes.is_empty() {
+                        let _ = writeln!(
+                            w,
+                            "  Measure a condition where their predictions differ (give candidate \
+                             conditions with --probe FILE to see which), then validate again; \
+                             add one: --with {}",
+                            k.name
+                        );
+                    } else {
+                        write_probes(w, &c.probes, &c.not_told_apart);
+                    }
+                    for n in &c.probe_notes {
+                        let _ = writeln!(w, "  ({n})");
+                    }
                 }
                 Some(k) => {
                     let _ = writeln!(

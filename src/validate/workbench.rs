@@ -42,6 +42,11 @@ pub struct Options {
     pub linearize: Option<bool>,
     /// Inequality observations (a direction, not a number), scored as hinge terms.
     pub relations: Vec<RelationSpec>,
+    /// Conditions not measured (`validate --probe FILE`: rows with the measured table's
+    /// condition and covariate columns): when supported candidates are not told apart, the
+    /// first and each rival are predicted there at their fits, and the report says which
+    /// condition and observable would tell them apart ([`Probe`]).
+    pub probe: Option<Dataset>,
 }
 
 /// An inequality observation: the observable is larger (`>`) or smaller (`<`) in the left
@@ -97,6 +102,7 @@ impl Default for Options {
             lm: LmOptions::default(),
             linearize: None,
             relations: Vec::new(),
+            probe: None,
         }
     }
 }
@@ -609,6 +615,162 @@ pub fn read_relations(path: &std::path::Path) -> Result<Vec<RelationSpec>> {
             provenance: pv.map(|i| row[i].clone()).unwrap_or_default(),
         })
         .collect())
+}
+
+/// What [`probe_rivals`] needs of a validation.
+struct ProbeCtx<'a> {
+    probe: &'a Dataset,
+    spec: &'a ModelSpec,
+    /// The model's own DEM effects (built into the simulation).
+    dem_in: &'a [Effect],
+    /// The model's other effects.
+    effects: &'a [&'a Effect],
+    /// The candidates tried.
+    tried: &'a [&'a Effect],
+    ranking: &'a [Candidate],
+    rivals: &'a [Rival],
+    /// The compared observables and their noise models, in the same order.
+    obs: &'a [String],
+    noise: &'a [ObsNoise],
+}
+
+/// Predicts the first supported candidate and each of its rivals at their fits on the probe
+/// rows, and measures how far apart each observable would put them ([`Probe`]): a supported
+/// candidate's model on rows it was not fitted on, as the held-out test does (a simulation
+/// runs there: the runs are counted in a note). Returns the probes (per rival, the most
+/// telling first) and the notes (rows that cannot be predicted, the runs made).
+fn probe_rivals(c: &ProbeCtx) -> Result<(Vec<Probe>, Vec<String>)> {
+    let mut notes = Vec::new();
+    let p = c.probe;
+    let mut model = c.spec.build();
+    let mut vars = p.vars.clone();
+    let why = model.prepare(p.rows_view(&mut vars))?;
+    for e in c.dem_in {
+        model = model
+            .with_dem_effect(e)
+            .expect("a model that takes DEM effects builds them in")?;
+    }
+    for (r, w) in why.iter().enumerate() {
+        if let Some(w) = w {
+            notes.push(format!("--probe line {}: not predicted ({w})", p.lines[r]));
+        }
+    }
+    // A simulation's variants share its run counter.
+    let runs_of = |m: &dyn Model| m.run_counts().map(|c| c.0).unwrap_or(0);
+    let runs_before = runs_of(model.as_ref());
+    let names: Vec<String> = model.observables().to_vec();
+    let no = names.len();
+    // One candidate's predictions and their variances (the model's own scatter) on the rows.
+    let predict = |name: &str| -> Result<(Vec<f64>, Vec<f64>)> {
+        let cand = c.ranking.iter().find(|k| k.name == name).expect("ranked");
+        let eff = *c.tried.iter().find(|e| e.name == name).expect("tried");
+        let theta: Vec<f64> = cand.params.iter().map(|q| q.value).collect();
+        let cache = BaseCache::new();
+        let (pred, var) = if eff.is_dem() {
+            let v = model
+                .with_dem_effect(eff)
+                .expect("a model that takes DEM effects builds them in")?;
+            let pred = Evaluator::new(v.as_ref(), &vars, &cache, c.effects)?.predict(&theta)?;
+            let nv = v.params().len();
+            let var = v.prediction_variance(&theta[..nv])?;
+            (pred, var)
+        } else {
+            let mut stack = c.effects.to_vec();
+            stack.push(eff);
+            let pred = Evaluator::new(model.as_ref(), &vars, &cache, &stack)?.predict(&theta)?;
+            let nm = model.params().len();
+            (pred, model.prediction_variance(&theta[..nm])?)
+        };
+        let var = var.unwrap_or_else(|| vec![0.0; pred.len()]);
+        Ok((pred, var))
+    };
+    // A row's label: its condition, and the covariates that differ between the probe rows.
+    let varying: Vec<(&str, usize)> = p
+        .covariates
+        .iter()
+        .filter_map(|n| {
+            let i = p.vars.index(n)?;
+            let v0 = p.vars.get(i, 0).to_bits();
+            (0..p.n_rows())
+                .any(|r| p.vars.get(i, r).to_bits() != v0)
+                .then_some((n.as_str(), i))
+        })
+        .collect();
+    let label = |r: usize| {
+        let mut l = p.cond_labels[p.cond_index[r]].clone();
+        for (n, i) in &varying {
+            l.push_str(&format!(
+                " {n}={}",
+                crate::table::fmt_f64(p.vars.get(*i, r))
+            ));
+        }
+        l
+    };
+    let first = c.ranking.iter().find(|k| k.supported).expect("a first");
+    let (fp, fv) = predict(&first.name)?;
+    let mut out = Vec::new();
+    for rv in c.rivals {
+        let (rp, rvv) = predict(&rv.name)?;
+        let mut mine = Vec::new();
+        for (r, w) in why.iter().enumerate() {
+            if w.is_some() {
+                continue;
+            }
+            for (k, name) in names.iter().enumerate() {
+                let i = r * no + k;
+                let (a, b) = (fp[i], rp[i]);
+                if !a.is_finite() || !b.is_finite() {
+                    continue;
+                }
+                let noise = c.obs.iter().position(|o| o == name).map(|j| &c.noise[j]);
+                if noise.is_some_and(|n| n.binomial) {
+                    continue;
+                }
+                let noise_sd = noise.map(|n| {
+                    if n.relative {
+                        n.scale * a.abs()
+                    } else {
+                        n.scale
+                    }
+                });
+                let (va, vb) = (fv[i].max(0.0), rvv[i].max(0.0));
+                let s = noise_sd.unwrap_or(0.0).powi(2) + va + vb;
+                if s <= 0.0 {
+                    continue;
+                }
+                let d = (a - b).abs();
+                let room = (d / 3.0).powi(2) - va - vb;
+                let replicates = match noise_sd {
+                    Some(sd) if room > 0.0 => Some(((sd * sd / room).ceil() as usize).max(1)),
+                    _ => None,
+                };
+                mine.push(Probe {
+                    rival: rv.name.clone(),
+                    first: first.name.clone(),
+                    condition: label(r),
+                    observable: name.clone(),
+                    first_value: a,
+                    first_sd: va.sqrt(),
+                    rival_value: b,
+                    rival_sd: vb.sqrt(),
+                    noise_sd,
+                    z: d / s.sqrt(),
+                    replicates_for_3sd: replicates,
+                });
+            }
+        }
+        mine.sort_by(|x, y| y.z.total_cmp(&x.z));
+        out.extend(mine);
+    }
+    let runs = runs_of(model.as_ref()) - runs_before;
+    if runs > 0 {
+        notes.push(format!(
+            "--probe: {runs} simulation runs for {} probe rows × {} candidates (the first and its rivals, at their fits)",
+            p.n_rows(),
+            c.rivals.len() + 1
+        ));
+    }
+    Ok((out, notes))
 }
 
 /// Runs the workbench on `data` with the model of `spec`.
@@ -1554,8 +1716,28 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
             suggest_effect(&covariates, &tried, opts.alpha, &vars, &usable)
         };
         let not_told_apart = rivals(&ranking);
+        let (probes, probe_notes) = match &opts.probe {
+            Some(p) if !not_told_apart.is_empty() => probe_rivals(&ProbeCtx {
+                probe: p,
+                spec,
+                dem_in: &dem_in,
+                effects: &effects,
+                tried: &tried,
+                ranking: &ranking,
+                rivals: &not_told_apart,
+                obs: &obs,
+                noise: &noise,
+            })?,
+            Some(_) => (
+                Vec::new(),
+                vec!["--probe: no candidates to tell apart, nothing predicted".into()],
+            ),
+            None => (Vec::new(), Vec::new()),
+        };
         Some(CandidateSummary {
             not_told_apart,
+            probes,
+            probe_notes,
             folds: opts.folds,
             alpha: opts.alpha,
             base_cv,
