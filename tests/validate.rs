@@ -863,6 +863,12 @@ fn cli_bad_input_gives_clear_one_line_errors() {
             && e.contains("friction"),
         "{e}"
     );
+    // A probe file without the measured table's condition columns: names the file and one.
+    write(d, "probe.csv", "temperature_c\n80\n");
+    let mut a = v.to_vec();
+    a.extend(["--probe", "probe.csv"]);
+    let e = err_of(d, &a);
+    assert!(e.contains("probe.csv") && e.contains("tool"), "{e}");
     // Formula naming an unknown column: names it and its column in the formula.
     write(
         d,

@@ -642,6 +642,10 @@ struct ProbeCtx<'a> {
 fn probe_rivals(c: &ProbeCtx) -> Result<(Vec<Probe>, Vec<String>)> {
     let mut notes = Vec::new();
     let p = c.probe;
+    if p.n_rows() == 0 {
+        notes.push("--probe: the file has no usable row, nothing predicted".into());
+        return Ok((Vec::new(), notes));
+    }
     let mut model = c.spec.build();
     let mut vars = p.vars.clone();
     let why = model.prepare(p.rows_view(&mut vars))?;
