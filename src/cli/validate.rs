@@ -252,15 +252,28 @@ fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options, Fil
     for w in &a.with {
         spec.effect(w).map_err(as_flags)?;
     }
+    // The probe's conditions: the measurements' and any other the model reads (a DEM model's
+    // `[map]` column the measured tests lack: a cut's blade angle beside tensile tests).
     let probe = match &a.probe {
         Some(p) => {
             let roles = Roles {
-                conditions: Some(data.conditions.clone()),
-                model_conditions: Vec::new(),
+                conditions: (!a.condition.is_empty()).then(|| a.condition.clone()),
+                model_conditions: spec.condition_columns(),
                 covariates: Some(data.covariates.clone()),
                 observables: Some(Vec::new()),
             };
-            Some(Dataset::read(p, &roles)?)
+            let probe = Dataset::read(p, &roles)?;
+            if let Some(c) = data
+                .conditions
+                .iter()
+                .find(|c| !probe.conditions.contains(c))
+            {
+                anyhow::bail!(
+                    "{}: no column `{c}` (a condition of the measurements; the probe rows need every one)",
+                    p.display()
+                );
+            }
+            Some(probe)
         }
         None => None,
     };
