@@ -304,17 +304,22 @@ fn a_constant_variable_is_not_testable_here() {
         .contains("not testable here: wedge_angle (`blade_angle_deg` is 30 in every used row)"));
 }
 
+/// The hidden effect of the temperature tests: forces falling by c per kelvin above 20 °C.
+fn hidden_temperature_effect() -> cutface::model::Effect {
+    parse_effects_toml(
+        "[effect.hidden_temp]\nfactor = \"1 - c * (temperature_c - 20)\"\nparams.c = { lo = -1, hi = 1 }\n",
+        Path::new("hidden.toml"),
+    )
+    .unwrap()
+    .remove(0)
+}
+
 /// Temperature softening hidden, and only a candidate that cannot explain it offered: the
 /// report says temperature_c explains much of the residuals and prints an effect to write;
 /// pasting that template into an effects file makes it the supported candidate.
 #[test]
 fn an_unused_variable_that_explains_the_residuals_gets_an_effect_template() {
-    let hidden = parse_effects_toml(
-        "[effect.hidden_temp]\nfactor = \"1 - c * (temperature_c - 20)\"\nparams.c = { lo = -1, hi = 1 }\n",
-        Path::new("hidden.toml"),
-    )
-    .unwrap()
-    .remove(0);
+    let hidden = hidden_temperature_effect();
     let d = Design {
         cuts_per_blade: 20,
         ..Design::default()
@@ -394,12 +399,7 @@ fn alias_groups_and_parameter_names_are_stable() {
 #[test]
 fn effect_outside_the_library_is_recovered_by_a_user_formula() {
     let truth = 0.012; // forces fall 1.2 % per kelvin above 20 °C
-    let hidden = parse_effects_toml(
-        "[effect.hidden_temp]\nfactor = \"1 - c * (temperature_c - 20)\"\nparams.c = { lo = -1, hi = 1 }\n",
-        Path::new("hidden.toml"),
-    )
-    .unwrap()
-    .remove(0);
+    let hidden = hidden_temperature_effect();
     let user = parse_effects_toml(
         "[effect.warm_softening]\ndescription = \"warm tissue is softer\"\n\
          factor = \"exp(b * (temperature_c - 20))\"\nparams.b = { value = 0, lo = -0.2, hi = 0.2, unit = \"1/K\" }\n",
@@ -449,12 +449,7 @@ fn effect_outside_the_library_is_recovered_by_a_user_formula() {
 #[test]
 fn probes_name_where_a_measurement_would_tell_rivals_apart() {
     let truth = 0.012;
-    let hidden = parse_effects_toml(
-        "[effect.hidden_temp]\nfactor = \"1 - c * (temperature_c - 20)\"\nparams.c = { lo = -1, hi = 1 }\n",
-        Path::new("hidden.toml"),
-    )
-    .unwrap()
-    .remove(0);
+    let hidden = hidden_temperature_effect();
     let user = parse_effects_toml(
         "[effect.linear_softening]\nfactor = \"1 - c * (temperature_c - 20)\"\nparams.c = { value = 0, lo = -0.04, hi = 0.04 }\n\
          [effect.exp_softening]\nfactor = \"exp(b * (temperature_c - 20))\"\nparams.b = { value = 0, lo = -0.2, hi = 0.2 }\n",
