@@ -785,3 +785,105 @@ fn parallel_dem_evaluations_on_one_worker_do_not_deadlock() {
         "{peaks:?}"
     );
 }
+
+/// A force test that ends its travel before anything ruptures has no strength in its "peak":
+/// the small stalk's radial compression ruptures at about 0.68 mm of its 1.2 mm
+/// (`fixtures/workbench/compression.toml`, `cutface simulate`), so stopped at 0.3 mm its
+/// peak is the force at the travel limit. The runs' rows say so (`peak_at_travel_limit`) and
+/// the validation's notes name the condition; the full travel is not flagged.
+#[test]
+fn a_force_test_that_ends_before_it_ruptures_is_flagged() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let full = fixtures().join("workbench/compression.toml");
+    let scenario = std::fs::read_to_string(&full).unwrap();
+    assert!(scenario.contains("max_travel_m = 1.2e-3"));
+    std::fs::write(
+        d.join("short.toml"),
+        scenario.replace("max_travel_m = 1.2e-3", "max_travel_m = 0.3e-3"),
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("dem.toml"),
+        format!(
+            "model = \"dem\"\nscenario_column = \"test\"\nseeds = 1\nthreads = 1\n\
+             observables = [\"peak_force_n\", \"travel_at_peak_mm\"]\n\
+             [scenarios]\ncompression = \"{}\"\nshort = \"short.toml\"\n\
+             [params.strength]\nscale = [\"bonds.*.normal_strength_pa\", \"bonds.*.shear_strength_pa\"]\n\
+             value = 1\nlo = 0.3\nhi = 3\n",
+            full.display()
+        ),
+    )
+    .unwrap();
+    std::fs::write(d.join("conditions.csv"), "test\ncompression\nshort\n").unwrap();
+    let o = run_in(
+        d,
+        &[
+            "validate",
+            "--model",
+            "dem.toml",
+            "--synthesize",
+            "conditions.csv",
+            "--synth-seeds",
+            "101,102",
+            "--synth-out",
+            "measured.csv",
+            "--cache",
+            "cache",
+        ],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let t = cutface::table::Table::read_csv(&d.join("measured.csv")).unwrap();
+    let col = |n: &str| t.columns.iter().position(|c| c == n).unwrap();
+    for r in &t.rows {
+        let travel: f64 = r[col("travel_at_peak_mm")].parse().unwrap();
+        if r[0] == "short" {
+            assert!(travel > 0.285 && travel < 0.301, "{r:?}");
+        } else {
+            assert!(travel > 0.4 && travel < 1.0, "{r:?}");
+        }
+    }
+    let o = run_in(
+        d,
+        &[
+            "validate",
+            "--model",
+            "dem.toml",
+            "--measured",
+            "measured.csv",
+            "--cache",
+            "cache",
+            "--out",
+            "v",
+            "--no-search",
+            "--no-plots",
+            "--no-history",
+        ],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let notes: Vec<String> = report(&d.join("v"))["model_notes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap().to_string())
+        .collect();
+    let flagged: Vec<&String> = notes
+        .iter()
+        .filter(|n| n.contains("at the travel limit"))
+        .collect();
+    assert_eq!(flagged.len(), 1, "{notes:?}");
+    assert!(flagged[0].starts_with("test=short: "), "{}", flagged[0]);
+    assert!(
+        flagged[0].contains("runs peaked in the last 5 %"),
+        "{}",
+        flagged[0]
+    );
+    // Every run of the short test (the fit's and its Jacobian's) is flagged.
+    let counts: Vec<usize> = flagged[0]
+        .split(|c: char| !c.is_ascii_digit())
+        .filter(|s| !s.is_empty())
+        .take(2)
+        .map(|s| s.parse().unwrap())
+        .collect();
+    assert!(counts[0] >= 1 && counts[0] == counts[1], "{}", flagged[0]);
+}

@@ -26,11 +26,19 @@ pub struct Measured {
     /// The loading body's travel at that peak, m (a tensile test: the elongation at the
     /// peak); NaN for a cut, whose path is not one travel.
     pub travel_at_peak_m: f64,
+    /// A force test that ran to the end of its travel with its peak in the last
+    /// [`AT_LIMIT_SHARE`] of it: nothing ruptured within the travel, so the "peak" is the
+    /// force at the travel limit, not a strength. False for a cut.
+    pub peak_at_travel_limit: bool,
     /// Wall-clock time of the run, s.
     pub wall_s: f64,
     /// How the run ended.
     pub status: RunStatus,
 }
+
+/// The last share of a force test's travel in which a peak counts as "at the travel limit"
+/// ([`Measured::peak_at_travel_limit`]).
+pub const AT_LIMIT_SHARE: f64 = 0.05;
 
 /// Runs the test `sc` selects and measures its peak force: the shear test's peak of the
 /// travel-averaged blade force, or the cut's peak resultant.
@@ -40,10 +48,19 @@ pub fn measure_peak(sc: &Scenario, base: &Path, threads: usize) -> Result<Measur
     opts.threads = threads;
     match prep.test {
         Test::Shear(_) | Test::Bend(_) | Test::Tension(_) | Test::Compression(_) => {
+            let max_travel = match prep.test {
+                Test::Shear(f) | Test::Compression(f) => f.max_travel_m,
+                Test::Bend(b) => b.press.max_travel_m,
+                Test::Tension(t) => t.max_travel_m,
+                _ => f64::INFINITY,
+            };
             let r = run(&mut prep, opts)?;
+            let end = r.samples.last().map_or(0.0, |s| s.travel_m);
             Ok(Measured {
                 peak_n: r.peak_force_n,
                 travel_at_peak_m: r.travel_at_peak_m,
+                peak_at_travel_limit: end >= max_travel * (1.0 - 1e-6)
+                    && r.travel_at_peak_m >= (1.0 - AT_LIMIT_SHARE) * max_travel,
                 wall_s: r.run.wall_s,
                 status: r.run.status,
             })
@@ -53,6 +70,7 @@ pub fn measure_peak(sc: &Scenario, base: &Path, threads: usize) -> Result<Measur
             Ok(Measured {
                 peak_n: r.peaks.resultant_n,
                 travel_at_peak_m: f64::NAN,
+                peak_at_travel_limit: false,
                 wall_s: r.run.wall_s,
                 status: r.run.status,
             })
@@ -540,6 +558,7 @@ mod tests {
                 Ok(Measured {
                     peak_n: peak,
                     travel_at_peak_m: f64::NAN,
+                    peak_at_travel_limit: false,
                     wall_s: 0.0,
                     status: RunStatus::Completed,
                 })

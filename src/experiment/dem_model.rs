@@ -20,7 +20,7 @@ use crate::section;
 use crate::sim::Packing;
 use crate::table::{fmt_f64, Table};
 use rayon::prelude::*;
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 
 /// The result columns of a force test's run (the bench, tensile, compression and shear
@@ -94,6 +94,9 @@ struct Shared {
     errors: Mutex<Vec<String>>,
     /// Plan mode: the runs needed and not in the cache, by name.
     pending: Mutex<BTreeMap<String, Run>>,
+    /// Per condition (label): the force-test runs read so far whose peak is at the end of
+    /// their travel, and all its runs that say (scenario fingerprints).
+    at_limit: Mutex<BTreeMap<String, (BTreeSet<String>, BTreeSet<String>)>>,
 }
 
 /// One run of a condition at a parameter set: the case (named `<stem>__<scenario
@@ -170,6 +173,7 @@ impl DemModel {
                 failed: AtomicUsize::new(0),
                 errors: Mutex::new(Vec::new()),
                 pending: Mutex::new(BTreeMap::new()),
+                at_limit: Mutex::new(BTreeMap::new()),
             }),
             cfg,
         }
@@ -286,6 +290,27 @@ impl DemModel {
         let no = self.cfg.observables.len();
         let keys = self.runs_at(theta)?;
         let memo = self.shared.memo.lock().expect("memo lock");
+        let mut at_limit = self.shared.at_limit.lock().expect("at-limit lock");
+        for (ci, per) in keys.iter().enumerate() {
+            for r in per {
+                let Some(flag) = memo
+                    .get(&r.sfp)
+                    .and_then(|v| v.as_ref())
+                    .and_then(|v| v.get(no + 1).copied())
+                    .filter(|f| f.is_finite())
+                else {
+                    continue;
+                };
+                let e = at_limit
+                    .entry(self.prep.conds[ci].label.clone())
+                    .or_default();
+                e.1.insert(r.sfp.clone());
+                if flag == 1.0 {
+                    e.0.insert(r.sfp.clone());
+                }
+            }
+        }
+        drop(at_limit);
         let mut cond_mean = vec![f64::NAN; self.prep.conds.len() * no];
         let mut cond_var = vec![f64::NAN; self.prep.conds.len() * no];
         let mut cond_trials = vec![f64::NAN; self.prep.conds.len() * no];
@@ -457,7 +482,8 @@ impl DemModel {
 
     /// The observables of a results row (None when the run did not end well), then the count
     /// of its faces scored (NaN when it has none: not a cut), which [`Model::rate_trials`]
-    /// reads.
+    /// reads, then whether a force test peaked at the end of its travel (1 or 0; NaN when the
+    /// row does not say: a cut, or a run stored before stop 34).
     fn values(&self, row: &[(String, String)]) -> Option<Vec<f64>> {
         let cell = |k: &str| row.iter().find(|(c, _)| c == k).map(|(_, v)| v.as_str());
         if cell("status").is_some_and(|s| s != "ok") {
@@ -474,6 +500,11 @@ impl DemModel {
                 .iter()
                 .map(|o| num(o))
                 .chain(std::iter::once(faces_scored(cell("faces_scored"))))
+                .chain(std::iter::once(match cell("peak_at_travel_limit") {
+                    Some("true") => 1.0,
+                    Some("false") => 0.0,
+                    _ => f64::NAN,
+                }))
                 .collect(),
         )
     }
@@ -870,6 +901,16 @@ impl Model for DemModel {
     }
     fn notes(&self) -> Vec<String> {
         let mut n = self.prep.notes.clone();
+        for (label, (flagged, all)) in self.shared.at_limit.lock().expect("at-limit lock").iter() {
+            if !flagged.is_empty() {
+                n.push(format!(
+                    "{label}: {} of {} runs peaked in the last {:.0} % of their travel without rupturing before its end: their peak_force_n is the force at the travel limit, not a strength (lengthen `max_travel_m` to see the rupture)",
+                    flagged.len(),
+                    all.len(),
+                    100.0 * super::calibrate::AT_LIMIT_SHARE
+                ));
+            }
+        }
         if !self.effects.is_empty() {
             n.push(format!(
                 "DEM effects built in: {}",

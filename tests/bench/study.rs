@@ -363,6 +363,7 @@ fn calibrate_stage(s: &Setup) -> Scenario {
             return Ok(Measured {
                 peak_n: peak,
                 travel_at_peak_m: 1e-3 * num("travel_at_peak_mm"),
+                peak_at_travel_limit: cache.get(r, "ended_at_travel_limit") == Some("true"),
                 wall_s: 0.0,
                 status: cutface::experiment::RunStatus::Completed,
             });
@@ -418,6 +419,7 @@ fn calibrate_stage(s: &Setup) -> Scenario {
         Ok(Measured {
             peak_n: r.peak_force_n,
             travel_at_peak_m: r.travel_at_peak_m,
+            peak_at_travel_limit: at_limit,
             wall_s: r.run.wall_s,
             status: r.run.status,
         })

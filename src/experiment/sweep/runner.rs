@@ -436,6 +436,10 @@ pub fn run_one(
             "travel_at_peak_mm".to_string(),
             fmt_f64(1e3 * m.travel_at_peak_m),
         ),
+        (
+            "peak_at_travel_limit".to_string(),
+            m.peak_at_travel_limit.to_string(),
+        ),
         ("wall_s".to_string(), fmt_f64(m.wall_s)),
         ("status".to_string(), status),
     ]);
