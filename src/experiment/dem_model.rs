@@ -96,8 +96,12 @@ struct Shared {
     pending: Mutex<BTreeMap<String, Run>>,
     /// Per condition (label): the force-test runs read so far whose peak is at the end of
     /// their travel, and all its runs that say (scenario fingerprints).
-    at_limit: Mutex<BTreeMap<String, (BTreeSet<String>, BTreeSet<String>)>>,
+    at_limit: Mutex<BTreeMap<String, AtLimit>>,
 }
+
+/// A condition's force-test runs (scenario fingerprints): those whose peak is at the end of
+/// their travel, and all that say.
+type AtLimit = (BTreeSet<String>, BTreeSet<String>);
 
 /// One run of a condition at a parameter set: the case (named `<stem>__<scenario
 /// fingerprint>`), its fingerprint as a plan's run and its scenario fingerprint (the cache key).
