@@ -49,6 +49,49 @@ fn runs(r: &serde_json::Value) -> (usize, usize, usize) {
     (nums[0], nums[1], nums[2])
 }
 
+/// The report of `validate` in `d` with the model `dem.toml` on `measured`, fitted without a
+/// candidate search, through the run cache `cache`, into `v/`.
+fn fit_only(d: &Path, measured: &str) -> serde_json::Value {
+    let args = [
+        "validate",
+        "--model",
+        "dem.toml",
+        "--measured",
+        measured,
+        "--cache",
+        "cache",
+        "--out",
+        "v",
+        "--no-search",
+        "--no-plots",
+    ];
+    let o = run_in(d, &args);
+    assert!(o.status.success(), "{}", text(&o));
+    report(&d.join("v"))
+}
+
+/// DEM measurements in `d` for `conditions.csv` with `model` on packings 101 and 102 (plus
+/// `extra` flags: a hidden effect), into `measured.csv` through the run cache `cache`.
+fn synthesize(d: &Path, model: &str, extra: &[&str]) -> cutface::table::Table {
+    let mut args = vec![
+        "validate",
+        "--model",
+        model,
+        "--synthesize",
+        "conditions.csv",
+        "--synth-seeds",
+        "101,102",
+        "--synth-out",
+        "measured.csv",
+        "--cache",
+        "cache",
+    ];
+    args.extend(extra);
+    let o = run_in(d, &args);
+    assert!(o.status.success(), "{}", text(&o));
+    cutface::table::Table::read_csv(&d.join("measured.csv")).unwrap()
+}
+
 #[test]
 fn a_dem_validation_runs_the_dem_and_a_second_one_only_reads_the_cache() {
     let dir = tempfile::tempdir().unwrap();
@@ -61,26 +104,7 @@ fn a_dem_validation_runs_the_dem_and_a_second_one_only_reads_the_cache() {
     let model = model_file(d, 2, "");
     let m = model.to_str().unwrap();
     // Measurements with axial bonds 3× stronger, on other packings than the model's.
-    let o = run_in(
-        d,
-        &[
-            "validate",
-            "--model",
-            m,
-            "--synthesize",
-            "conditions.csv",
-            "--hidden",
-            "axial_strength=3",
-            "--synth-seeds",
-            "101,102",
-            "--synth-out",
-            "measured.csv",
-            "--cache",
-            "cache",
-        ],
-    );
-    assert!(o.status.success(), "{}", text(&o));
-    let t = cutface::table::Table::read_csv(&d.join("measured.csv")).unwrap();
+    let t = synthesize(d, m, &["--hidden", "axial_strength=3"]);
     assert_eq!(t.rows.len(), 4, "2 conditions × 2 seeds");
     let col = |n: &str| t.columns.iter().position(|c| c == n).unwrap();
     let tension: Vec<f64> = t
@@ -369,24 +393,7 @@ fn observe_reads_failure_flags_and_face_roughness_from_the_runs_result_columns()
         csv += &format!("cut,30,c{k},{},{},{ra}\n", k < 3, k == 9);
     }
     std::fs::write(d.join("m.csv"), csv).unwrap();
-    let o = run_in(
-        d,
-        &[
-            "validate",
-            "--model",
-            "dem.toml",
-            "--measured",
-            "m.csv",
-            "--cache",
-            "cache",
-            "--out",
-            "v",
-            "--no-search",
-            "--no-plots",
-        ],
-    );
-    assert!(o.status.success(), "{}", text(&o));
-    let r = report(&d.join("v"));
+    let r = fit_only(d, "m.csv");
     assert_eq!(
         runs(&r).0,
         1,
@@ -816,24 +823,7 @@ fn a_force_test_that_ends_before_it_ruptures_is_flagged() {
     )
     .unwrap();
     std::fs::write(d.join("conditions.csv"), "test\ncompression\nshort\n").unwrap();
-    let o = run_in(
-        d,
-        &[
-            "validate",
-            "--model",
-            "dem.toml",
-            "--synthesize",
-            "conditions.csv",
-            "--synth-seeds",
-            "101,102",
-            "--synth-out",
-            "measured.csv",
-            "--cache",
-            "cache",
-        ],
-    );
-    assert!(o.status.success(), "{}", text(&o));
-    let t = cutface::table::Table::read_csv(&d.join("measured.csv")).unwrap();
+    let t = synthesize(d, "dem.toml", &[]);
     let col = |n: &str| t.columns.iter().position(|c| c == n).unwrap();
     for r in &t.rows {
         let travel: f64 = r[col("travel_at_peak_mm")].parse().unwrap();
@@ -843,25 +833,7 @@ fn a_force_test_that_ends_before_it_ruptures_is_flagged() {
             assert!(travel > 0.4 && travel < 1.0, "{r:?}");
         }
     }
-    let o = run_in(
-        d,
-        &[
-            "validate",
-            "--model",
-            "dem.toml",
-            "--measured",
-            "measured.csv",
-            "--cache",
-            "cache",
-            "--out",
-            "v",
-            "--no-search",
-            "--no-plots",
-            "--no-history",
-        ],
-    );
-    assert!(o.status.success(), "{}", text(&o));
-    let notes: Vec<String> = report(&d.join("v"))["model_notes"]
+    let notes: Vec<String> = fit_only(d, "measured.csv")["model_notes"]
         .as_array()
         .unwrap()
         .iter()
