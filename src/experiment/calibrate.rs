@@ -48,12 +48,7 @@ pub fn measure_peak(sc: &Scenario, base: &Path, threads: usize) -> Result<Measur
     opts.threads = threads;
     match prep.test {
         Test::Shear(_) | Test::Bend(_) | Test::Tension(_) | Test::Compression(_) => {
-            let max_travel = match prep.test {
-                Test::Shear(f) | Test::Compression(f) => f.max_travel_m,
-                Test::Bend(b) => b.press.max_travel_m,
-                Test::Tension(t) => t.max_travel_m,
-                _ => f64::INFINITY,
-            };
+            let max_travel = prep.test.travel_limit().map_or(f64::INFINITY, |(t, _)| t);
             let r = run(&mut prep, opts)?;
             let end = r.samples.last().map_or(0.0, |s| s.travel_m);
             Ok(Measured {

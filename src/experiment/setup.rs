@@ -33,6 +33,17 @@ pub enum Test {
 }
 
 impl Test {
+    /// Its loading body's travel limit and speed `(max_travel_m, speed_m_s)` (None: a cut or a
+    /// free run, which end by time).
+    pub fn travel_limit(&self) -> Option<(f64, f64)> {
+        match self {
+            Test::Shear(f) | Test::Compression(f) => Some((f.max_travel_m, f.speed_m_s)),
+            Test::Bend(b) => Some((b.press.max_travel_m, b.press.speed_m_s)),
+            Test::Tension(t) => Some((t.max_travel_m, t.speed_m_s)),
+            Test::Cut(_) | Test::Free { .. } => None,
+        }
+    }
+
     /// How far its tool drives the stalk over the whole test, along the load (None: a cut or a
     /// free run, whose flung debris is what the domain is for).
     fn load_travel(&self) -> Option<Vec3> {
@@ -133,12 +144,12 @@ impl Estimate {
     /// The estimate for `prep` on `threads` threads.
     pub fn of(prep: &Prepared, threads: usize) -> Estimate {
         let end = match prep.test {
-            Test::Shear(f) => f.max_travel_m / f.speed_m_s,
-            Test::Bend(b) => b.press.max_travel_m / b.press.speed_m_s,
-            Test::Tension(t) => t.max_travel_m / t.speed_m_s,
-            Test::Compression(f) => f.max_travel_m / f.speed_m_s,
             Test::Cut(f) => f.max_time_s.max(f.end_time_s),
             Test::Free { end_time_s } => end_time_s,
+            t => {
+                let (travel, speed) = t.travel_limit().expect("a force test's travel limit");
+                travel / speed
+            }
         };
         let steps_f = (end / prep.system.params.dt_s).ceil();
         let steps = if steps_f.is_finite() && steps_f < u64::MAX as f64 {
