@@ -22,12 +22,12 @@ use crate::table::{fmt_f64, Table};
 use rayon::prelude::*;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 /// The result columns of a force test's run (the bench, tensile, compression and shear
 /// tests; [`super::sweep::run_one`]): the peak force and the loading body's travel at it.
 pub const FORCE_TEST_COLUMNS: &[&str] = &["peak_force_n", "travel_at_peak_mm"];
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
 
 /// The held-out packings of a DEM model are its seeds plus this (seeds 1, 2 → 1001, 1002):
 /// packings neither the fits nor, unless a user picks such seeds, the measurements used.
@@ -295,34 +295,28 @@ impl DemModel {
         let keys = self.runs_at(theta)?;
         let memo = self.shared.memo.lock().expect("memo lock");
         let mut at_limit = self.shared.at_limit.lock().expect("at-limit lock");
-        for (ci, per) in keys.iter().enumerate() {
-            for r in per {
-                let Some(flag) = memo
-                    .get(&r.sfp)
-                    .and_then(|v| v.as_ref())
-                    .and_then(|v| v.get(no + 1).copied())
-                    .filter(|f| f.is_finite())
-                else {
-                    continue;
-                };
-                let e = at_limit
-                    .entry(self.prep.conds[ci].label.clone())
-                    .or_default();
-                e.1.insert(r.sfp.clone());
-                if flag == 1.0 {
-                    e.0.insert(r.sfp.clone());
-                }
-            }
-        }
-        drop(at_limit);
         let mut cond_mean = vec![f64::NAN; self.prep.conds.len() * no];
         let mut cond_var = vec![f64::NAN; self.prep.conds.len() * no];
         let mut cond_trials = vec![f64::NAN; self.prep.conds.len() * no];
         for (ci, per) in keys.iter().enumerate() {
-            let runs: Vec<&Vec<f64>> = per
-                .iter()
-                .filter_map(|r| memo.get(&r.sfp).and_then(|v| v.as_ref()))
-                .collect();
+            let mut runs: Vec<&Vec<f64>> = Vec::with_capacity(per.len());
+            for r in per {
+                let Some(v) = memo.get(&r.sfp).and_then(|v| v.as_ref()) else {
+                    continue;
+                };
+                // A force test's "peak at the end of its travel" flag (NaN: the row does not say).
+                let flag = v.get(no + 1).copied().unwrap_or(f64::NAN);
+                if flag.is_finite() {
+                    let e = at_limit
+                        .entry(self.prep.conds[ci].label.clone())
+                        .or_default();
+                    e.1.insert(r.sfp.clone());
+                    if flag == 1.0 {
+                        e.0.insert(r.sfp.clone());
+                    }
+                }
+                runs.push(v);
+            }
             for (o, col) in self.cfg.columns.iter().enumerate() {
                 let finite: Vec<&Vec<f64>> =
                     runs.iter().copied().filter(|v| v[o].is_finite()).collect();
