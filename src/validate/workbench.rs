@@ -617,6 +617,28 @@ pub fn read_relations(path: &std::path::Path) -> Result<Vec<RelationSpec>> {
         .collect())
 }
 
+/// The model of `spec` bound to the rows of `data` (its variables: the data's and those the
+/// model derives; why each row cannot be predicted), with the DEM effects `dem` built into its
+/// simulation — each checked first, the error naming `with: NAME`.
+fn prepared_model(
+    spec: &ModelSpec,
+    data: &Dataset,
+    dem: &[Effect],
+) -> Result<(Box<dyn Model>, Vars, Vec<Option<String>>)> {
+    let mut model = spec.build();
+    let mut vars = data.vars.clone();
+    let why = model.prepare(data.rows_view(&mut vars))?;
+    for e in dem {
+        if let Some(why) = e.applicable(model.as_ref(), &vars) {
+            return Err(Error::param(format!("with: {}", e.name), why));
+        }
+        model = model
+            .with_dem_effect(e)
+            .expect("a model that takes DEM effects builds them in")?;
+    }
+    Ok((model, vars, why))
+}
+
 /// What [`probe_rivals`] needs of a validation.
 struct ProbeCtx<'a> {
     probe: &'a Dataset,
@@ -646,14 +668,7 @@ fn probe_rivals(c: &ProbeCtx) -> Result<(Vec<Probe>, Vec<String>)> {
         notes.push("--probe: the file has no usable row, nothing predicted".into());
         return Ok((Vec::new(), notes));
     }
-    let mut model = c.spec.build();
-    let mut vars = p.vars.clone();
-    let why = model.prepare(p.rows_view(&mut vars))?;
-    for e in c.dem_in {
-        model = model
-            .with_dem_effect(e)
-            .expect("a model that takes DEM effects builds them in")?;
-    }
+    let (model, vars, why) = prepared_model(c.spec, p, c.dem_in)?;
     for (r, w) in why.iter().enumerate() {
         if let Some(w) = w {
             notes.push(format!("--probe line {}: not predicted ({w})", p.lines[r]));
@@ -805,20 +820,10 @@ pub fn validate(data: &Dataset, spec: &ModelSpec, opts: &Options) -> Result<Run>
         }
     }
     let in_model_all: Vec<Effect> = with.iter().map(|n| spec.effect(n)).collect::<Result<_>>()?;
-    let mut model = spec.build();
-    let mut vars = data.vars.clone();
-    let why = model.prepare(data.rows_view(&mut vars))?;
     // DEM effects in the model change the simulation: they are built into the model.
     let (dem_in, in_model): (Vec<Effect>, Vec<Effect>) =
         in_model_all.into_iter().partition(|e| e.is_dem());
-    for e in &dem_in {
-        if let Some(why) = e.applicable(model.as_ref(), &vars) {
-            return Err(Error::param(format!("with: {}", e.name), why));
-        }
-        model = model
-            .with_dem_effect(e)
-            .expect("a model that takes DEM effects builds them in")?;
-    }
+    let (model, vars, why) = prepared_model(spec, data, &dem_in)?;
     let model: &dyn Model = model.as_ref();
     if data.n_rows() > u32::MAX as usize || model.observables().len() > usize::from(u16::MAX) {
         return Err(Error::Stats(format!(
