@@ -46,6 +46,32 @@ pub struct ObsNoise {
     pub sigma: Vec<f64>,
 }
 
+impl ObsNoise {
+    /// The SD of one new measurement of value `y` (a condition not in the table): the noise
+    /// model's relative or absolute SD; with per-row SDs read from a `<observable>_sd` column,
+    /// which model nothing, the median of the rows' SDs. None for a 0/1 flag, or with no SD.
+    pub fn sd_at(&self, y: f64) -> Option<f64> {
+        if self.binomial {
+            return None;
+        }
+        if self.scale.is_finite() {
+            return Some(if self.relative {
+                self.scale * y.abs()
+            } else {
+                self.scale
+            });
+        }
+        let mut s: Vec<f64> = self
+            .sigma
+            .iter()
+            .copied()
+            .filter(|x| x.is_finite())
+            .collect();
+        s.sort_by(f64::total_cmp);
+        s.get(s.len() / 2).copied()
+    }
+}
+
 struct Reference {
     fitted: Vec<f64>,
     s: f64,
@@ -246,4 +272,36 @@ pub fn estimate(data: &Dataset, o: usize, spec: NoiseSpec) -> Result<ObsNoise> {
         dof,
         sigma,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ObsNoise;
+
+    fn noise(scale: f64, relative: bool, binomial: bool, sigma: Vec<f64>) -> ObsNoise {
+        ObsNoise {
+            observable: "peak_force_n".into(),
+            method: String::new(),
+            binomial,
+            scale,
+            relative,
+            dof: 0,
+            sigma,
+        }
+    }
+
+    /// One new measurement's SD: relative × |y|, absolute as stated, per-row SDs by their
+    /// median (hand values), none for a flag.
+    #[test]
+    fn the_sd_of_a_new_measurement_follows_the_noise_model() {
+        assert_eq!(noise(0.1, true, false, vec![]).sd_at(-20.0), Some(2.0));
+        assert_eq!(noise(0.5, false, false, vec![]).sd_at(20.0), Some(0.5));
+        let rows = vec![0.3, f64::NAN, 0.1, 0.2];
+        assert_eq!(noise(f64::NAN, false, false, rows).sd_at(20.0), Some(0.2));
+        assert_eq!(
+            noise(f64::NAN, false, false, vec![f64::NAN]).sd_at(1.0),
+            None
+        );
+        assert_eq!(noise(f64::NAN, false, true, vec![0.5]).sd_at(0.5), None);
+    }
 }

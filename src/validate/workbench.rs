@@ -745,13 +745,7 @@ fn probe_rivals(c: &ProbeCtx) -> Result<(Vec<Probe>, Vec<String>)> {
                 if noise.is_some_and(|n| n.binomial) {
                     continue;
                 }
-                let noise_sd = noise.map(|n| {
-                    if n.relative {
-                        n.scale * a.abs()
-                    } else {
-                        n.scale
-                    }
-                });
+                let noise_sd = noise.and_then(|n| n.sd_at(a));
                 let (va, vb) = (fv[i].max(0.0), rvv[i].max(0.0));
                 let s = noise_sd.unwrap_or(0.0).powi(2) + va + vb;
                 if s <= 0.0 {
