@@ -864,6 +864,33 @@ fn cli_bad_input_gives_clear_one_line_errors() {
     a.extend(["--probe", "probe.csv"]);
     let e = err_of(d, &a);
     assert!(e.contains("probe.csv") && e.contains("tool"), "{e}");
+    // A measured row without its blade angle: names the condition it lacks.
+    let bench = std::fs::read_to_string(d.join("bench.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = bench
+        .lines()
+        .take(2)
+        .map(|l| l.split(',').collect())
+        .collect();
+    let ib = rows[0]
+        .iter()
+        .position(|c| *c == "blade_angle_deg")
+        .unwrap();
+    let probe2: String = rows
+        .iter()
+        .map(|r| {
+            let mut r = r.clone();
+            r.remove(ib);
+            r.join(",") + "\n"
+        })
+        .collect();
+    write(d, "probe2.csv", &probe2);
+    let mut a = v.to_vec();
+    a.extend(["--probe", "probe2.csv"]);
+    let e = err_of(d, &a);
+    assert!(
+        e.contains("probe2.csv") && e.contains("`blade_angle_deg`") && e.contains("is missing"),
+        "{e}"
+    );
     // Formula naming an unknown column: names it and its column in the formula.
     write(
         d,

@@ -268,10 +268,12 @@ fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options, Fil
                 .iter()
                 .find(|c| !probe.conditions.contains(c))
             {
-                anyhow::bail!(
-                    "{}: no column `{c}` (a condition of the measurements; the probe rows need every one)",
-                    p.display()
-                );
+                return Err(cutface::Error::column(
+                    Some(p),
+                    c,
+                    "is missing: a condition of the measurements, which every probe row needs",
+                )
+                .into());
             }
             Some(probe)
         }
