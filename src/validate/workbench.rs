@@ -617,14 +617,13 @@ pub fn read_relations(path: &std::path::Path) -> Result<Vec<RelationSpec>> {
         .collect())
 }
 
+/// A model bound to rows: the model, its variables, why each row cannot be predicted.
+type Prepared = (Box<dyn Model>, Vars, Vec<Option<String>>);
+
 /// The model of `spec` bound to the rows of `data` (its variables: the data's and those the
 /// model derives; why each row cannot be predicted), with the DEM effects `dem` built into its
 /// simulation — each checked first, the error naming `with: NAME`.
-fn prepared_model(
-    spec: &ModelSpec,
-    data: &Dataset,
-    dem: &[Effect],
-) -> Result<(Box<dyn Model>, Vars, Vec<Option<String>>)> {
+fn prepared_model(spec: &ModelSpec, data: &Dataset, dem: &[Effect]) -> Result<Prepared> {
     let mut model = spec.build();
     let mut vars = data.vars.clone();
     let why = model.prepare(data.rows_view(&mut vars))?;
