@@ -190,13 +190,21 @@ def validate(measured, model="analytic", **options):
     ``"analytic"`` or ``"table:FILE"``. ``options``: the flags of ``cutface validate``
     without dashes — ``with_`` (``--with``; a name or a list), ``effects``, ``candidate``,
     ``no_search``, ``condition``, ``covariate``, ``observable``, ``where``, ``folds``,
-    ``level``, ``seed``, ``sigma_rel``, ``sigma_abs`` — and ``out``: a folder for the
+    ``level``, ``seed``, ``sigma_rel``, ``sigma_abs``, ``relations`` (a CSV path of
+    inequality observations), ``cache`` (a DEM model's run cache folder) and ``probe``
+    (unmeasured conditions, as ``measured``: where the first candidate and its rivals are
+    predicted, under ``report["candidates"]["probes"]``) — and ``out``: a folder for the
     command's files (plots in ``plot_format``, ``"png"`` or ``"svg"``, unless ``no_plots``;
     ``history.jsonl`` unless ``no_history``; ``report.json``); without ``out`` nothing is
     written.
     """
     if "with" in options:
         options["with_"] = options.pop("with")
+    if options.get("probe") is not None:
+        options["probe"] = _table_arg(options["probe"])
+    for key in ("relations", "cache"):
+        if options.get(key) is not None:
+            options[key] = os.fspath(options[key])
     if "out" in options and options["out"] is not None:
         options["out"] = os.fspath(options["out"])
     return _native.validate(_table_arg(measured), os.fspath(model), **options)

@@ -123,6 +123,17 @@ impl<'py> Kwargs<'py> {
             .transpose()
     }
 
+    /// A table: a CSV path, or the columns and rows `_table_arg` makes of a DataFrame or a
+    /// list of dicts.
+    pub fn table(&mut self, key: &str) -> PyResult<Option<crate::convert::TableArg<'py>>> {
+        self.take(key)
+            .map(|v| {
+                v.extract::<crate::convert::TableArg<'py>>()
+                    .map_err(|_| bad(key, "a CSV path, a DataFrame or a list of dicts", &v))
+            })
+            .transpose()
+    }
+
     /// A string or a sequence of them (a repeatable flag); empty when not given.
     pub fn strs(&mut self, key: &str) -> PyResult<Vec<String>> {
         let Some(v) = self.take(key) else {

@@ -13,8 +13,11 @@ use pyo3::types::PyDict;
 use std::path::{Path, PathBuf};
 
 /// The keywords of `validate`: the flags of `cutface validate` (`--with` is `with_`).
-const KEYS: [&str; 17] = [
+const KEYS: [&str; 20] = [
     "with_",
+    "relations",
+    "probe",
+    "cache",
     "effects",
     "candidate",
     "no_search",
@@ -83,6 +86,9 @@ pub fn validate<'py>(
     let plot_format = kw.str("plot_format")?.unwrap_or_else(|| "png".into());
     let no_plots = kw.bool("no_plots")?.unwrap_or(false);
     let no_history = kw.bool("no_history")?.unwrap_or(false);
+    let relations = kw.path("relations")?;
+    let probe = kw.table("probe")?.map(|t| t.to_table()).transpose()?;
+    let cache = kw.path("cache")?;
     kw.finish(&KEYS)?;
     // Phase 1: the checks `cutface validate` makes before any I/O, in its words.
     let fail = |m: String| Err(crate::error(m));
@@ -151,10 +157,31 @@ pub fn validate<'py>(
             spec.add_user_effects(load_effects_file(f).map_err(s)?)
                 .map_err(s)?;
         }
+        if let Some(c) = &cache {
+            spec.set_dem_cache(c).map_err(as_keywords)?;
+        }
         for w in &with {
             spec.effect(w).map_err(as_keywords)?;
         }
+        let probe = match &probe {
+            Some(t) => Some(
+                Dataset::probe_from(
+                    t,
+                    &data,
+                    (!condition.is_empty()).then(|| condition.clone()),
+                    spec.condition_columns(),
+                )
+                .map_err(s)?,
+            ),
+            None => None,
+        };
+        let relations = match &relations {
+            Some(p) => cutface::validate::read_relations(p).map_err(s)?,
+            None => Vec::new(),
+        };
         let opts = Options {
+            probe,
+            relations,
             with: with.clone(),
             candidates: (!candidate.is_empty()).then(|| candidate.clone()),
             search: !no_search,

@@ -7,6 +7,7 @@ set), else `cargo run --release --`. The tests run from the repository root, so 
 tables read alike.
 """
 
+import csv
 import json
 import math
 import os
@@ -415,6 +416,59 @@ def test_validate_writes_the_cli_files(tmp_path):
     (got_line,) = (out / "history.jsonl").read_text().splitlines()
     (want_line,) = (tmp_path / "cli" / "history.jsonl").read_text().splitlines()
     same(without(json.loads(got_line), "time"), without(json.loads(want_line), "time"))
+
+
+def test_validate_probe_equals_cli_and_names_where_rivals_part(tmp_path):
+    """Forces softened linearly with temperature (1 - 0.012 (T - 20)) over the bench's
+    12-30 °C: a linear and an exponential softening both fit and are not told apart; the
+    probe at 25, 50 and 80 °C is as `--probe` reports it, and 80 °C parts them most (by hand:
+    the fitted 1 - 60c against exp(60b), c ≈ -b ≈ 0.012: about 0.30 against 0.49)."""
+    rows = list(csv.DictReader(open(ROOT / BENCH)))
+    for r in rows:
+        if r["status"] == "ok":
+            f = 1 - 0.012 * (float(r["temperature_c"]) - 20)
+            for k in ("peak_radial_n", "peak_tangential_n", "peak_resultant_n"):
+                r[k] = repr(float(r[k]) * f)
+    warm, probe, eff = tmp_path / "warm.csv", tmp_path / "probe.csv", tmp_path / "soft.toml"
+    for path, table in ((warm, rows), (probe, [dict(rows[0], temperature_c=t) for t in ("25", "50", "80")])):
+        with open(path, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(table)
+    eff.write_text(
+        '[effect.linear_softening]\nfactor = "1 - c * (temperature_c - 20)"\n'
+        'params.c = { value = 0, lo = -0.04, hi = 0.04 }\n'
+        '[effect.exp_softening]\nfactor = "exp(b * (temperature_c - 20))"\n'
+        'params.b = { value = 0, lo = -0.2, hi = 0.2 }\n'
+    )
+    flags = dict(effects=eff, with_=["rate_strengthening", "edge_wear"],
+                 candidate=["linear_softening", "exp_softening"])
+    _, out, _ = cli(
+        "validate", "--measured", warm, "--model", MODEL, "--effects", eff,
+        "--with", "rate_strengthening", "--with", "edge_wear", "--candidate", "linear_softening",
+        "--candidate", "exp_softening", "--probe", probe, "--out", tmp_path / "v", "--json",
+        "--no-plots", "--no-history",
+    )
+    want = json.loads(out)
+    got = cutface.validate(warm, MODEL, effects=str(eff), with_=flags["with_"],
+                           candidate=flags["candidate"], probe=probe)
+    same(got, want)
+    probes = got["candidates"]["probes"]
+    assert len(probes) == 9, probes
+    assert all("temperature_c=80" in p["condition"] and p["z"] > 10 for p in probes[:3]), probes[:3]
+    fitted = {k["name"]: {q["name"]: q["value"] for q in k["params"]} for k in got["candidates"]["ranking"]}
+    c, b = fitted["linear_softening"]["c"], fitted["exp_softening"]["b"]
+    assert abs(c - 0.012) < 0.001 and abs(b + 0.012) < 0.001, (c, b)
+    for p in probes[:3]:
+        # The strengths refitted with each effect differ by a little: 3 %.
+        assert math.isclose(p["first_value"] / p["rival_value"], (1 - 60 * c) / math.exp(60 * b), rel_tol=0.03), p
+    if pd is not None:
+        from_frame = cutface.validate(warm, MODEL, effects=str(eff), with_=flags["with_"],
+                                      candidate=flags["candidate"], probe=pd.read_csv(probe))
+        same(from_frame["candidates"]["probes"], probes)
+    with pytest.raises(cutface.Error, match="temperature_c|tool"):
+        cutface.validate(warm, MODEL, effects=str(eff), with_=flags["with_"],
+                         candidate=flags["candidate"], probe=[{"temperature_c": 80}])
 
 
 def test_validate_errors_are_the_cli_messages(tmp_path):

@@ -255,28 +255,12 @@ fn resolve(a: &ValidateArgs) -> anyhow::Result<(Dataset, ModelSpec, Options, Fil
     // The probe's conditions: the measurements' and any other the model reads (a DEM model's
     // `[map]` column the measured tests lack: a cut's blade angle beside tensile tests).
     let probe = match &a.probe {
-        Some(p) => {
-            let roles = Roles {
-                conditions: (!a.condition.is_empty()).then(|| a.condition.clone()),
-                model_conditions: spec.condition_columns(),
-                covariates: Some(data.covariates.clone()),
-                observables: Some(Vec::new()),
-            };
-            let probe = Dataset::read(p, &roles)?;
-            if let Some(c) = data
-                .conditions
-                .iter()
-                .find(|c| !probe.conditions.contains(c))
-            {
-                return Err(cutface::Error::column(
-                    Some(p),
-                    c,
-                    "is missing: a condition of the measurements, which every probe row needs",
-                )
-                .into());
-            }
-            Some(probe)
-        }
+        Some(p) => Some(Dataset::probe_from(
+            &cutface::table::Table::read_csv(p)?,
+            &data,
+            (!a.condition.is_empty()).then(|| a.condition.clone()),
+            spec.condition_columns(),
+        )?),
         None => None,
     };
     let opts = Options {

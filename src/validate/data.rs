@@ -217,6 +217,38 @@ impl Dataset {
         Self::build(t, roles)
     }
 
+    /// The unmeasured conditions of `validate --probe` (`Options::probe`): `t`'s rows as
+    /// conditions only, with the measurements' covariates, every measured condition column
+    /// required, and any other column the model reads as a condition (`model_conditions`: a
+    /// DEM model's `[map]` column the measured tests lack, such as a cut's blade angle beside
+    /// tensile tests). `conditions` are the user's condition columns, as for the measurements.
+    pub fn probe_from(
+        t: &Table,
+        measured: &Dataset,
+        conditions: Option<Vec<String>>,
+        model_conditions: Vec<String>,
+    ) -> Result<Dataset> {
+        let roles = Roles {
+            conditions,
+            model_conditions,
+            covariates: Some(measured.covariates.clone()),
+            observables: Some(Vec::new()),
+        };
+        let probe = Self::from_table(t, &roles)?;
+        if let Some(c) = measured
+            .conditions
+            .iter()
+            .find(|c| !probe.conditions.contains(c))
+        {
+            return Err(Error::column(
+                t.path.as_deref(),
+                c,
+                "is missing: a condition of the measurements, which every probe row needs",
+            ));
+        }
+        Ok(probe)
+    }
+
     fn build<C: Cells>(t: &C, roles: &Roles) -> Result<Dataset> {
         let path = t.path().map(Path::to_path_buf);
         let p = path.as_deref();
