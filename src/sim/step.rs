@@ -60,6 +60,12 @@ pub struct StageTimers {
     pub steps_on_one_thread: u64,
     /// Pair-list builds.
     pub neighbour_builds: u64,
+    /// Builds of every chunk's wall candidate list (a wall moved far, or the particles or
+    /// walls changed).
+    pub wall_builds: u64,
+    /// Builds of one particle chunk's wall candidate list alone (one of its particles moved
+    /// more than half the skin).
+    pub wall_chunk_builds: u64,
 }
 
 fn secs<S: serde::Serializer>(d: &Duration, s: S) -> std::result::Result<S::Ok, S::Error> {
@@ -406,6 +412,8 @@ impl Stepper {
         // The three are independent (disjoint outputs), so they run side by side, in one
         // parallel region: a step has one barrier fewer to wait at.
         let (tc, tb, tt) = self.forces(sys, dt, pairs_rebuilt);
+        self.timers.wall_builds = self.tools.builds;
+        self.timers.wall_chunk_builds = self.tools.chunk_builds;
         self.timers.contacts += tc;
         self.timers.bonds += tb;
         self.timers.tools += tt;
@@ -513,6 +521,19 @@ struct ToolScratch {
     wall_cand: Vec<Vec<(u32, u32, u32)>>,
     wall_reach: Vec<f64>,
     wall_built_t: f64,
+    /// Builds of every chunk's candidate list so far.
+    builds: u64,
+    /// Builds of one chunk's list alone (a particle of it moved far) so far.
+    chunk_builds: u64,
+    /// Each particle's position when its chunk's list was built.
+    wall_ref: Vec<Vec3>,
+    /// The largest radius plus the skin, at the last full build.
+    reach_max: f64,
+    /// Particles that had left the simulation at the last full build.
+    lost_seen: usize,
+    /// Tests: build every list every step (the reference the chunk rule must equal).
+    #[cfg(test)]
+    every_step: bool,
 }
 
 impl ToolScratch {
@@ -537,8 +558,14 @@ impl ToolScratch {
         let p = &sys.particles;
         let skin = sys.params.skin_m;
         let nchunks = n.div_ceil(PARTICLE_CHUNK);
-        // Wall Verlet lists: (particle, wall, triangle) within r + skin, rebuilt with the pair
-        // list or when a wall has moved more than half the skin since the last build.
+        // Wall Verlet lists: (particle, wall, triangle) within r + skin, one list per particle
+        // chunk. A list holds every contact while neither its particles nor the walls have
+        // moved more than half the skin since it was built: all lists are rebuilt when a wall
+        // has moved that far (or the particles or walls changed), and a chunk's list alone when
+        // one of its particles has. A fast fragment thus rebuilds its own chunk's list, not
+        // every list with the pair list (which it rebuilds every few dozen steps once bonds
+        // break). The lists are sorted by particle, wall and triangle, so a list built later
+        // only has other far triangles in it: the contacts, and every output bit, are the same.
         let wall_moved = sys.walls.iter().enumerate().any(|(w, wall)| {
             let dt_b = sys.time_s - self.wall_built_t;
             let v = Vec3::from_array(wall.motion.velocity_m_s).norm();
@@ -546,11 +573,22 @@ impl ToolScratch {
             let rmax = self.wall_reach.get(w).copied().unwrap_or(f64::INFINITY);
             (v + om * rmax) * dt_b > 0.5 * skin
         });
-        if pairs_rebuilt
-            || wall_moved
+        let lost_now = if pairs_rebuilt {
+            sys.lost.iter().filter(|&&l| l).count()
+        } else {
+            self.lost_seen
+        };
+        #[cfg(test)]
+        let every_step = self.every_step;
+        #[cfg(not(test))]
+        let every_step = false;
+        let full = wall_moved
             || self.wall_cand.len() != nchunks
+            || self.wall_ref.len() != n
             || self.wall_reach.len() != sys.walls.len()
-        {
+            || lost_now != self.lost_seen
+            || every_step;
+        if full {
             self.wall_reach.clear();
             self.wall_reach.extend(
                 sys.walls
@@ -558,10 +596,18 @@ impl ToolScratch {
                     .map(|w| w.mesh.vertices.iter().map(|v| v.norm()).fold(0.0, f64::max)),
             );
             self.wall_built_t = sys.time_s;
+            self.builds += 1;
+            self.lost_seen = lost_now;
+            self.reach_max = p.radius.iter().cloned().fold(0.0, f64::max) + skin;
+            self.wall_cand.resize_with(nchunks, Vec::new);
+            self.wall_ref.clear();
+            self.wall_ref.resize(n, Vec3::ZERO);
+        }
+        {
             let walls = &sys.walls;
             let poses = &self.poses;
             let lost = sys.lost;
-            let rmax = p.radius.iter().cloned().fold(0.0, f64::max) + skin;
+            let rmax = self.reach_max;
             // Cheap cull: each wall's world bounding box, grown by the largest reach.
             let boxes: Vec<(Vec3, Vec3)> = walls
                 .iter()
@@ -584,15 +630,24 @@ impl ToolScratch {
                     (blo - g, bhi + g)
                 })
                 .collect();
-            self.wall_cand.resize_with(nchunks, Vec::new);
-            self.wall_cand
+            let half2 = (0.5 * skin) * (0.5 * skin);
+            let rebuilt: usize = self
+                .wall_cand
                 .par_iter_mut()
+                .zip(self.wall_ref.par_chunks_mut(PARTICLE_CHUNK))
                 .enumerate()
-                .for_each(|(c, out)| {
+                .map(|(c, (out, refs))| {
+                    let i0 = c * PARTICLE_CHUNK;
+                    let moved = |k: usize| (p.pos[i0 + k] - refs[k]).norm2() > half2;
+                    if !full && !(0..refs.len()).any(moved) {
+                        return 0;
+                    }
                     out.clear();
                     let mut scratch = ContactScratch::default();
                     let mut tris = Vec::new();
-                    for i in c * PARTICLE_CHUNK..((c + 1) * PARTICLE_CHUNK).min(n) {
+                    for (k, r) in refs.iter_mut().enumerate() {
+                        let i = i0 + k;
+                        *r = p.pos[i];
                         if lost.get(i).copied().unwrap_or(false) {
                             continue;
                         }
@@ -618,7 +673,12 @@ impl ToolScratch {
                             out.extend(tris.iter().map(|&t| (i as u32, w as u32, t)));
                         }
                     }
-                });
+                    1
+                })
+                .sum();
+            if !full {
+                self.chunk_builds += rebuilt as u64;
+            }
         }
         let mats = &sys.materials;
         let law = sys.params.contact_law;
@@ -1140,5 +1200,85 @@ mod tests {
         let share = run(&mut c, [0.6e-3, 1.0e-3], 1000);
         assert_eq!(c.best(), 0);
         assert!(share < 0.3, "one thread on {share} of the batches");
+    }
+
+    /// A sphere shot at 5 m/s into a resting closed box rebuilds its own chunk's wall list
+    /// every 50 steps (half the skin), while 600 others drift off the box's top and a second
+    /// box, moving at 0.4 m/s, pushes into their first row: the run is bit for bit the one
+    /// that builds every list every step, with 4 whole builds in 3,000 steps.
+    #[test]
+    fn a_fast_sphere_rebuilds_its_chunks_wall_list_and_changes_no_bit() {
+        use crate::sim::{BondParams, Material, MaterialTable, RigidMotion, TriMesh, Wall};
+        let r = 1e-4;
+        let build = || {
+            let m = Material::default();
+            let mut p = Particles::default();
+            // 3 chunks: a 24 × 25 layer resting 1 % of r into the box top at z = 0, then the
+            // fast sphere, 0.5 mm above the top and on its way down.
+            for k in 0..600 {
+                let (x, y) = ((k % 24) as f64, (k / 24) as f64);
+                p.push(
+                    k,
+                    Vec3::new(2.5 * r * x, 2.5 * r * y, 0.99 * r),
+                    r,
+                    1000.0,
+                    0,
+                );
+            }
+            p.push(600, Vec3::new(1e-3, 1e-3, 1.4e-3), r, 1000.0, 0);
+            p.vel[600] = Vec3::new(0.0, 0.0, -5.0);
+            let mats =
+                MaterialTable::new(vec![m, m, m, Material::steel()], [BondParams::default(); 3]);
+            let params = SimParams {
+                dt_s: 1e-7,
+                skin_m: 5e-5,
+                ..SimParams::default()
+            };
+            let mut sys = System::new(p, mats, params);
+            sys.add_wall(Wall::new(
+                "box",
+                TriMesh::cuboid(Vec3::new(4e-3, 4e-3, 1e-3)),
+                RigidMotion::fixed_at([2e-3, 2e-3, -1e-3]),
+                3,
+            ));
+            sys.add_wall(Wall::new(
+                "sweeper",
+                TriMesh::cuboid(Vec3::new(2e-4, 4e-3, 2e-4)),
+                RigidMotion {
+                    position_m: [-3.2e-4, 2e-3, 2e-4],
+                    velocity_m_s: [0.4, 0.0, 0.0],
+                    ..RigidMotion::default()
+                },
+                3,
+            ));
+            sys
+        };
+        let bits = |sys: &System| -> Vec<u64> {
+            let p = &sys.particles;
+            (0..p.len())
+                .flat_map(|i| [p.pos[i], p.vel[i], p.omega[i]])
+                .flat_map(|v| v.to_array())
+                .map(f64::to_bits)
+                .collect()
+        };
+        let (mut a, mut b) = (build(), build());
+        let mut st_a = Stepper::new(1).unwrap();
+        let mut st_b = Stepper::new(1).unwrap();
+        st_b.tools.every_step = true;
+        for _ in 0..30 {
+            st_a.steps(&mut a, 100).unwrap();
+            st_b.steps(&mut b, 100).unwrap();
+            assert_eq!(bits(&a), bits(&b), "at step {}", a.steps);
+        }
+        // The fast sphere reached the box and came back up; the sweeper pushed the first row.
+        assert!(a.particles.vel[600].z > 0.0, "{:?}", a.particles.vel[600]);
+        assert!(a.particles.vel[0].x > 0.05, "{:?}", a.particles.vel[0]);
+        let (ta, tb) = (st_a.timers, st_b.timers);
+        assert_eq!(tb.wall_builds, 3000);
+        // The sweeper moves half the skin in 625 steps: 4 whole builds; the fast sphere half
+        // the skin in 50, about 12 builds of its chunk between two whole ones (without them
+        // it would pass 0.3 mm between two builds and miss the box: the bits would differ).
+        assert!(ta.wall_builds <= 6, "{ta:?}");
+        assert!(ta.wall_chunk_builds >= 30, "{ta:?}");
     }
 }

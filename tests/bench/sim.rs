@@ -459,13 +459,15 @@ fn main() {
         let t = t.unwrap();
         let per = |d: std::time::Duration| 1e6 * d.as_secs_f64() / t.steps as f64;
         println!(
-            "{} thread(s), µs/step: neighbours {:.1} ({} builds), contacts {:.1}, bonds {:.1}, tools {:.1}, integrate {:.1}",
+            "{} thread(s), µs/step: neighbours {:.1} ({} builds), contacts {:.1}, bonds {:.1}, tools {:.1} ({} wall-list builds, {} of one chunk's), integrate {:.1}",
             k + 1,
             per(t.neighbours),
             t.neighbour_builds,
             per(t.contacts),
             per(t.bonds),
             per(t.tools),
+            t.wall_builds,
+            t.wall_chunk_builds,
             per(t.integrate)
         );
     }
