@@ -482,6 +482,154 @@ fn observe_reads_failure_flags_and_face_roughness_from_the_runs_result_columns()
     );
 }
 
+/// The shipped small-stalk model `fixtures/workbench/dem.toml` (the cut, the tensile and the
+/// compression test) as `dem.toml` in `d`, its scenarios by absolute path.
+fn small_model(d: &Path) {
+    let wb = fixtures().join("workbench");
+    let model = std::fs::read_to_string(wb.join("dem.toml")).unwrap();
+    let model = ["cut.toml", "tension.toml", "compression.toml"]
+        .iter()
+        .fold(model, |m, f| {
+            m.replace(
+                &format!("\"{f}\""),
+                &format!("\"{}\"", wb.join(f).display()),
+            )
+        });
+    std::fs::write(d.join("dem.toml"), model).unwrap();
+}
+
+/// `--probe` on the DEM: measured tensile and compression tests of a stalk whose axial bonds
+/// are 3× stronger (packings 101–103) do not tell `axial_strength` from `tension_shear_ratio`
+/// (both raise the tensile peak and leave the compression's), so the cut, which neither test
+/// measures, is predicted by both at their fits:
+/// - the synthesized table leaves out the cut's force columns, which no tensile or
+///   compression row has (a column without values is refused as a measurement);
+/// - each probe row's and observable's z is |Δ| / √(SD₁² + SD₂²) of the two predictions'
+///   seed SDs (by hand from the report), no measurement SD (the table measures no cut), the
+///   most telling first;
+/// - the probe costs 2 rows × 2 candidates × 2 seeds = 8 runs, and a second identical call
+///   makes none and reports the same probes.
+///
+/// About 2 minutes on 2 cores (the cut runs are the slow part).
+#[test]
+fn a_dem_probe_predicts_the_rivals_where_the_tests_do_not_tell_them_apart() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    small_model(d);
+    std::fs::write(
+        d.join("tests.csv"),
+        "test,blade_angle_deg\ntension,\ncompression,\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("probe.csv"),
+        "test,blade_angle_deg\ncut,10\ncut,75\n",
+    )
+    .unwrap();
+    let o = run_in(
+        d,
+        &[
+            "validate",
+            "--model",
+            "dem.toml",
+            "--synthesize",
+            "tests.csv",
+            "--synth-seeds",
+            "101,102,103",
+            "--synth-out",
+            "measured.csv",
+            "--cache",
+            "cache",
+            "--hidden",
+            "axial_strength=3",
+        ],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let t = cutface::table::Table::read_csv(&d.join("measured.csv")).unwrap();
+    assert_eq!(
+        t.columns,
+        ["test", "blade_angle_deg", "sample", "peak_force_n"],
+        "the cut's force columns are left out"
+    );
+    assert_eq!(t.rows.len(), 6);
+    let probe = |out: &str| {
+        let o = run_in(
+            d,
+            &[
+                "validate",
+                "--model",
+                "dem.toml",
+                "--measured",
+                "measured.csv",
+                "--cache",
+                "cache",
+                "--out",
+                out,
+                "--no-plots",
+                "--no-history",
+                "--candidate",
+                "axial_strength",
+                "--candidate",
+                "tension_shear_ratio",
+                "--probe",
+                "probe.csv",
+            ],
+        );
+        assert!(o.status.success(), "{}", text(&o));
+        report(&d.join(out))
+    };
+    let r = probe("v1");
+    let c = &r["candidates"];
+    assert_eq!(
+        c["ranking"][0]["name"], "axial_strength",
+        "{}",
+        c["ranking"]
+    );
+    let rivals: Vec<&str> = c["not_told_apart"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|k| k["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(rivals, ["tension_shear_ratio"]);
+    let probes = c["probes"].as_array().unwrap();
+    assert!(!probes.is_empty() && probes.len() <= 4, "{probes:?}");
+    let mut last_z = f64::INFINITY;
+    for p in probes {
+        assert!(
+            p["condition"].as_str().unwrap().starts_with("test=cut"),
+            "{p}"
+        );
+        let obs = p["observable"].as_str().unwrap();
+        assert!(obs == "peak_radial_n" || obs == "peak_tangential_n", "{p}");
+        assert!(
+            p["noise_sd"].is_null() && p["replicates_for_3sd"].is_null(),
+            "{p}"
+        );
+        let f = |k: &str| p[k].as_f64().unwrap();
+        let z = (f("first_value") - f("rival_value")).abs()
+            / (f("first_sd").powi(2) + f("rival_sd").powi(2)).sqrt();
+        assert!((f("z") - z).abs() <= 1e-9 * z, "{p}: z by hand {z}");
+        assert!(f("z") <= last_z, "most telling first: {probes:?}");
+        last_z = f("z");
+    }
+    let notes: Vec<&str> = c["probe_notes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.starts_with("--probe: 8 simulation runs for 2 probe rows × 2 candidates")),
+        "{notes:?}"
+    );
+    let again = probe("v2");
+    assert_eq!(runs(&again).0, 0, "{}", again["model_notes"]);
+    assert_eq!(again["candidates"]["probes"], c["probes"]);
+}
+
 /// Issue 17's hidden-effect test on the small stalk (the bench `cargo bench --bench
 /// dem_workbench` prints the same runs in full). "Measurements" are made by the DEM on
 /// packings the model never runs (seeds 101–103) at the four conditions of
@@ -500,18 +648,8 @@ fn the_workbench_finds_a_hidden_dem_effect_and_none_in_a_null_set() {
     use statrs::distribution::{ChiSquared, ContinuousCDF};
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let wb = fixtures().join("workbench");
-    let model = std::fs::read_to_string(wb.join("dem.toml")).unwrap();
-    let model = ["cut.toml", "tension.toml", "compression.toml"]
-        .iter()
-        .fold(model, |m, f| {
-            m.replace(
-                &format!("\"{f}\""),
-                &format!("\"{}\"", wb.join(f).display()),
-            )
-        });
-    std::fs::write(d.join("dem.toml"), model).unwrap();
-    let cond = wb.join("conditions.csv");
+    small_model(d);
+    let cond = fixtures().join("workbench").join("conditions.csv");
     let cands = [
         "axial_strength",
         "tension_shear_ratio",

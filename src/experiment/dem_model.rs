@@ -942,7 +942,10 @@ impl Model for DemModel {
 /// and every seed of `seeds`, one row — the conditions, `sample` (`seed<N>`) and the model's
 /// observables — at the model's initial parameters with the DEM effects of `hidden` built in
 /// at the given values, each value then multiplied by 1 + `noise_rel`·N(0, 1) (seeded by
-/// `noise_seed`). The runs go through the model's run cache like any other.
+/// `noise_seed`). An observable no row's test gives (a cut's forces when the conditions are
+/// tensile tests alone) is left out of the table: a measurement column with no value is
+/// refused by `validate`, so the table the command writes reads back. The runs go through
+/// the model's run cache like any other.
 pub fn synthesize(
     spec: &crate::model::ModelSpec,
     conditions: &Table,
@@ -1066,6 +1069,17 @@ pub fn synthesize(
             }
             table.rows.push(row);
         }
+    }
+    // Leave out the observables no row has a value of (the noise was drawn for every cell, so
+    // the others keep their values).
+    let keep: Vec<usize> = (0..table.columns.len())
+        .filter(|&c| c < cols.len() + 1 || table.rows.iter().any(|r| !r[c].is_empty()))
+        .collect();
+    if keep.len() < table.columns.len() {
+        let pick = |v: &[String]| keep.iter().map(|&c| v[c].clone()).collect::<Vec<_>>();
+        let mut t = Table::new(pick(&table.columns));
+        t.rows = table.rows.iter().map(|r| pick(r)).collect();
+        table = t;
     }
     Ok(table)
 }
