@@ -61,14 +61,7 @@ impl ObsNoise {
                 self.scale
             });
         }
-        let mut s: Vec<f64> = self
-            .sigma
-            .iter()
-            .copied()
-            .filter(|x| x.is_finite())
-            .collect();
-        s.sort_by(f64::total_cmp);
-        s.get(s.len() / 2).copied()
+        super::stats::upper_median(self.sigma.iter().copied().filter(|x| x.is_finite()))
     }
 }
 

@@ -34,6 +34,14 @@ pub fn t_two_sided(t: f64, df: f64) -> f64 {
         .unwrap_or(f64::NAN)
 }
 
+/// The middle value of `v` once sorted, the upper one of the two for an even count (None when
+/// empty): the scale the workbench takes from a set of σ.
+pub(crate) fn upper_median(v: impl Iterator<Item = f64>) -> Option<f64> {
+    let mut s: Vec<f64> = v.collect();
+    s.sort_by(f64::total_cmp);
+    s.get(s.len() / 2).copied()
+}
+
 /// Holm's step-down adjustment of p-values (family-wise error), in the input order.
 pub fn holm(p: &[f64]) -> Vec<f64> {
     let m = p.len();

@@ -573,13 +573,10 @@ fn resolve_relations(
                     ))
                 }
             };
-            let mut s: Vec<f64> = points
-                .iter()
-                .filter(|p| p.out() == out)
-                .map(|p| p.sigma)
-                .collect();
-            s.sort_by(f64::total_cmp);
-            let sigma = s.get(s.len() / 2).copied().ok_or_else(|| {
+            let sigma = super::stats::upper_median(
+                points.iter().filter(|p| p.out() == out).map(|p| p.sigma),
+            )
+            .ok_or_else(|| {
                 Error::param(
                     "relations",
                     format!("`{name}`: no measured value of {} sets its scale", r.observable),
