@@ -49,47 +49,60 @@ fn runs(r: &serde_json::Value) -> (usize, usize, usize) {
     (nums[0], nums[1], nums[2])
 }
 
-/// The report of `validate` in `d` with the model `dem.toml` on `measured`, fitted without a
-/// candidate search, through the run cache `cache`, into `v/`.
-fn fit_only(d: &Path, measured: &str) -> serde_json::Value {
+/// The report of `validate` in `d` with `model` on `measured`, fitted without a candidate
+/// search, through the run cache `cache`, into `out/`.
+fn fit_only(d: &Path, model: &str, measured: &str, out: &str) -> serde_json::Value {
     let args = [
         "validate",
         "--model",
-        "dem.toml",
+        model,
         "--measured",
         measured,
         "--cache",
         "cache",
         "--out",
-        "v",
+        out,
         "--no-search",
         "--no-plots",
     ];
     let o = run_in(d, &args);
     assert!(o.status.success(), "{}", text(&o));
-    report(&d.join("v"))
+    report(&d.join(out))
 }
 
 /// DEM measurements in `d` for `conditions.csv` with `model` on packings 101 and 102 (plus
 /// `extra` flags: a hidden effect), into `measured.csv` through the run cache `cache`.
 fn synthesize(d: &Path, model: &str, extra: &[&str]) -> cutface::table::Table {
+    synthesize_from(d, model, "conditions.csv", "101,102", "measured.csv", extra)
+}
+
+/// DEM measurements in `d` for the conditions file `conditions` with `model` on the packings
+/// `seeds` (plus `extra` flags: a hidden effect), into `out` through the run cache `cache`.
+fn synthesize_from(
+    d: &Path,
+    model: &str,
+    conditions: &str,
+    seeds: &str,
+    out: &str,
+    extra: &[&str],
+) -> cutface::table::Table {
     let mut args = vec![
         "validate",
         "--model",
         model,
         "--synthesize",
-        "conditions.csv",
+        conditions,
         "--synth-seeds",
-        "101,102",
+        seeds,
         "--synth-out",
-        "measured.csv",
+        out,
         "--cache",
         "cache",
     ];
     args.extend(extra);
     let o = run_in(d, &args);
     assert!(o.status.success(), "{}", text(&o));
-    cutface::table::Table::read_csv(&d.join("measured.csv")).unwrap()
+    cutface::table::Table::read_csv(&d.join(out)).unwrap()
 }
 
 #[test]
@@ -117,22 +130,7 @@ fn a_dem_validation_runs_the_dem_and_a_second_one_only_reads_the_cache() {
     // seed 1); axial bonds 3× stronger raise it ~2.5× (docs/dem.md).
     assert!(tension.iter().all(|&f| f > 11.0 && f < 20.0), "{tension:?}");
 
-    let args = [
-        "validate",
-        "--model",
-        m,
-        "--measured",
-        "measured.csv",
-        "--cache",
-        "cache",
-        "--out",
-        "v1",
-        "--no-search",
-        "--no-plots",
-    ];
-    let o = run_in(d, &args);
-    assert!(o.status.success(), "{}", text(&o));
-    let r1 = report(&d.join("v1"));
+    let r1 = fit_only(d, m, "measured.csv", "v1");
     let (made, _, failed) = runs(&r1);
     assert!(made >= 4 && failed == 0, "{:?}", r1["model_notes"]);
     // The strength factor compensates for the missing axial strength: above 1.
@@ -141,11 +139,7 @@ fn a_dem_validation_runs_the_dem_and_a_second_one_only_reads_the_cache() {
     let chi = r1["error"]["overall"]["chi2"].as_f64().unwrap();
 
     // The same validation again: every run comes from the cache, the figures are the same.
-    let mut args2 = args.to_vec();
-    args2[8] = "v2";
-    let o = run_in(d, &args2);
-    assert!(o.status.success(), "{}", text(&o));
-    let r2 = report(&d.join("v2"));
+    let r2 = fit_only(d, m, "measured.csv", "v2");
     let (made2, reused2, _) = runs(&r2);
     assert_eq!(made2, 0, "{:?}", r2["model_notes"]);
     assert!(reused2 >= 4);
@@ -393,7 +387,7 @@ fn observe_reads_failure_flags_and_face_roughness_from_the_runs_result_columns()
         csv += &format!("cut,30,c{k},{},{},{ra}\n", k < 3, k == 9);
     }
     std::fs::write(d.join("m.csv"), csv).unwrap();
-    let r = fit_only(d, "m.csv");
+    let r = fit_only(d, "dem.toml", "m.csv", "v");
     assert_eq!(
         runs(&r).0,
         1,
@@ -526,26 +520,14 @@ fn a_dem_probe_predicts_the_rivals_where_the_tests_do_not_tell_them_apart() {
         "test,blade_angle_deg\ncut,10\ncut,75\n",
     )
     .unwrap();
-    let o = run_in(
+    let t = synthesize_from(
         d,
-        &[
-            "validate",
-            "--model",
-            "dem.toml",
-            "--synthesize",
-            "tests.csv",
-            "--synth-seeds",
-            "101,102,103",
-            "--synth-out",
-            "measured.csv",
-            "--cache",
-            "cache",
-            "--hidden",
-            "axial_strength=3",
-        ],
+        "dem.toml",
+        "tests.csv",
+        "101,102,103",
+        "measured.csv",
+        &["--hidden", "axial_strength=3"],
     );
-    assert!(o.status.success(), "{}", text(&o));
-    let t = cutface::table::Table::read_csv(&d.join("measured.csv")).unwrap();
     assert_eq!(
         t.columns,
         ["test", "blade_angle_deg", "sample", "peak_force_n"],
@@ -658,24 +640,15 @@ fn the_workbench_finds_a_hidden_dem_effect_and_none_in_a_null_set() {
     ];
     let validate = |name: &str, hidden: Option<&str>| -> serde_json::Value {
         let meas = format!("{name}.csv");
-        let mut a = vec![
-            "validate",
-            "--model",
+        let hidden: Vec<&str> = hidden.map_or(Vec::new(), |h| vec!["--hidden", h]);
+        synthesize_from(
+            d,
             "dem.toml",
-            "--synthesize",
             cond.to_str().unwrap(),
-            "--synth-seeds",
             "101,102,103",
-            "--synth-out",
             &meas,
-            "--cache",
-            "cache",
-        ];
-        if let Some(h) = hidden {
-            a.extend(["--hidden", h]);
-        }
-        let o = run_in(d, &a);
-        assert!(o.status.success(), "{}", text(&o));
+            &hidden,
+        );
         let out = format!("v_{name}");
         let mut a = vec![
             "validate",
@@ -971,7 +944,7 @@ fn a_force_test_that_ends_before_it_ruptures_is_flagged() {
             assert!(travel > 0.4 && travel < 1.0, "{r:?}");
         }
     }
-    let notes: Vec<String> = fit_only(d, "measured.csv")["model_notes"]
+    let notes: Vec<String> = fit_only(d, "dem.toml", "measured.csv", "v")["model_notes"]
         .as_array()
         .unwrap()
         .iter()
